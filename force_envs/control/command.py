@@ -1,0 +1,76 @@
+"""The one controller command every action mode produces (DESIGN.md, "one controller command for every mode").
+
+All quantities are in the robot base frame (= world frame) unless stated; quaternions are (w, x, y, z).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+IDENTITY_QUAT = np.array([1.0, 0.0, 0.0, 0.0])
+
+
+def _vec(value: object, n: int, name: str) -> np.ndarray:
+    arr = np.asarray(value, dtype=np.float64).reshape(-1)
+    if arr.shape != (n,):
+        raise ValueError(f"{name} must have {n} elements, got shape {np.shape(value)}")
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"{name} must be finite, got {arr}")
+    return arr
+
+
+@dataclass
+class ImpedanceCommand:
+    """A Cartesian impedance set-point for the tool centre point (TCP).
+
+    The realised law (``force_envs.control.impedance``) is, per physics step,
+
+        f = V diag(stiffness_pos) V^T (pos - p_tcp) - D_pos v_tcp + wrench[:3]
+        tau = R diag(stiffness_rot) log(R^T R_tcp)^-  - D_rot omega_tcp + wrench[3:]
+
+    with V the rotation of ``stiffness_frame``, R that of ``quat``, and damping D = 2 * damping_ratio *
+    sqrt(k * m_eff) per axis (m_eff the arm's apparent mass along that axis). A full 3x3 stiffness K = V D V^T
+    (seed 001 eq. 4, seed 002's normal-aligned gains) is expressed by ``stiffness_frame`` + ``stiffness_pos``.
+
+    Attributes:
+        pos: target TCP position (m), shape (3,).
+        quat: target TCP orientation, shape (4,).
+        stiffness_pos: translational stiffness (N/m) along the axes of ``stiffness_frame``, shape (3,), >= 0.
+        stiffness_frame: orientation of the translational stiffness axes, shape (4,).
+        stiffness_rot: rotational stiffness (N m / rad) about the target frame's axes, shape (3,), >= 0.
+        damping_ratio: dimensionless, >= 0.
+        wrench: feed-forward force (N) and torque (N m) the robot applies at the TCP, base frame, shape (6,).
+    """
+
+    pos: np.ndarray
+    quat: np.ndarray = field(default_factory=lambda: IDENTITY_QUAT.copy())
+    stiffness_pos: np.ndarray = field(default_factory=lambda: np.full(3, 1000.0))
+    stiffness_frame: np.ndarray = field(default_factory=lambda: IDENTITY_QUAT.copy())
+    stiffness_rot: np.ndarray = field(default_factory=lambda: np.full(3, 30.0))
+    damping_ratio: float = 1.0
+    wrench: np.ndarray = field(default_factory=lambda: np.zeros(6))
+
+    def __post_init__(self) -> None:
+        self.pos = _vec(self.pos, 3, "pos")
+        self.quat = _unit(_vec(self.quat, 4, "quat"), "quat")
+        self.stiffness_pos = _nonneg(_vec(self.stiffness_pos, 3, "stiffness_pos"), "stiffness_pos")
+        self.stiffness_frame = _unit(_vec(self.stiffness_frame, 4, "stiffness_frame"), "stiffness_frame")
+        self.stiffness_rot = _nonneg(_vec(self.stiffness_rot, 3, "stiffness_rot"), "stiffness_rot")
+        self.wrench = _vec(self.wrench, 6, "wrench")
+        if not np.isfinite(self.damping_ratio) or self.damping_ratio < 0:
+            raise ValueError(f"damping_ratio must be finite and >= 0, got {self.damping_ratio}")
+
+
+def _unit(q: np.ndarray, name: str) -> np.ndarray:
+    n = np.linalg.norm(q)
+    if n < 1e-9:
+        raise ValueError(f"{name} must be a non-zero quaternion")
+    return q / n
+
+
+def _nonneg(x: np.ndarray, name: str) -> np.ndarray:
+    if np.any(x < 0):
+        raise ValueError(f"{name} must be >= 0, got {x}")
+    return x

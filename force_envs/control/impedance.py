@@ -1,0 +1,161 @@
+"""Native Cartesian impedance control: MuJoCo actuators realise :class:`ImpedanceCommand` inside ``mj_step``.
+
+Actuators added by :func:`add_impedance_actuators` (DESIGN.md, "native Cartesian impedance"):
+
+* ``imp_pos{0,1,2}``: translational position servos on the ``tcp`` site, measured in the frame of the mocap
+  site ``imp_stiffness_frame`` (fixed at the base origin, rotated to the stiffness frame V). Their set-points go
+  through a first-order filter (``dyntype="filterexact"``, time constant ``setpoint_tau``), so a target that moves
+  once per control step is smoothed inside the physics loop: no per-physics-step Python, and no inertial spike
+  (DESIGN.md measured 14.7 N for an unfiltered 5 cm jump).
+* ``imp_rot{0,1,2}``: rotational servos on ``tcp`` relative to the mocap site ``imp_target_rot`` (the target
+  orientation). MuJoCo measures a rotational site length as the exponential-map coordinate of the relative rotation,
+  so these realise tau = -diag(k_rot) log(R_target^T R_tcp) about the target axes, i.e. an anisotropic geodesic
+  spring.
+* ``imp_ff{0..5}``: motors applying the feed-forward wrench at ``tcp`` along the world axes (refsite
+  ``world_ref``).
+* ``hand{0..5}``: motors applying a person's hand wrench at the flange, above the F/T sensor, along the world axes
+  (kinesthetic teaching as in seeds 003-004: the sensor measures only tool-environment interaction).
+
+Gains are rewritten in ``actuator_gainprm`` / ``actuator_biasprm`` once per control step. Damping is
+kv = 2 zeta sqrt(max(k, k_floor) m_eff) per axis, with m_eff the apparent mass (or inertia) of the arm at the TCP
+along that axis, from the operational-space inertia (J M^-1 J^T)^-1 at the current configuration. The floor k_floor
+keeps a compliant (k = 0) arm damped, which kinesthetic mode needs to be stable.
+"""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+
+from force_envs.control.command import ImpedanceCommand
+from force_envs.sim.robot import FLANGE
+from force_envs.sim.tool import TCP_SITE
+
+STIFFNESS_FRAME_BODY = "imp_stiffness_frame"
+TARGET_ROT_BODY = "imp_target_rot"
+WORLD_REF_SITE = "world_ref"
+FLANGE_SITE = "flange_site"
+#: Stiffness below which damping is computed as if the axis had this stiffness (N/m, N m/rad).
+K_FLOOR_POS = 200.0
+K_FLOOR_ROT = 2.0
+
+
+def add_impedance_actuators(spec: mujoco.MjSpec, setpoint_tau: float) -> None:
+    """Add the mocap reference frames and the 18 actuators described in the module docstring.
+
+    Args:
+        spec: a scene from :func:`force_envs.sim.scene.build_scene` (it has the ``tcp`` site and the flange).
+        setpoint_tau: time constant (s) of the translational set-point filter, typically a quarter of the
+            control period.
+    """
+    if setpoint_tau <= 0:
+        raise ValueError(f"setpoint_tau must be > 0, got {setpoint_tau}")
+    world = spec.worldbody
+    world.add_site(name=WORLD_REF_SITE, group=5)
+    world.add_body(name=STIFFNESS_FRAME_BODY, mocap=True).add_site(name=STIFFNESS_FRAME_BODY, group=5)
+    world.add_body(name=TARGET_ROT_BODY, mocap=True).add_site(name=TARGET_ROT_BODY, group=5)
+    spec.body(FLANGE).add_site(name=FLANGE_SITE, group=5)
+    site = mujoco.mjtTrn.mjTRN_SITE
+    for k in range(3):
+        gear = np.zeros(6)
+        gear[k] = 1.0
+        spec.add_actuator(
+            name=f"imp_pos{k}", trntype=site, target=TCP_SITE, refsite=STIFFNESS_FRAME_BODY, gear=gear,
+            dyntype=mujoco.mjtDyn.mjDYN_FILTEREXACT, dynprm=[setpoint_tau] + [0] * 9,
+            gaintype=mujoco.mjtGain.mjGAIN_FIXED, biastype=mujoco.mjtBias.mjBIAS_AFFINE,
+        )
+    for k in range(3):
+        gear = np.zeros(6)
+        gear[3 + k] = 1.0
+        spec.add_actuator(
+            name=f"imp_rot{k}", trntype=site, target=TCP_SITE, refsite=TARGET_ROT_BODY, gear=gear,
+            gaintype=mujoco.mjtGain.mjGAIN_FIXED, biastype=mujoco.mjtBias.mjBIAS_AFFINE,
+        )
+    for prefix, target in (("imp_ff", TCP_SITE), ("hand", FLANGE_SITE)):
+        for k in range(6):
+            gear = np.zeros(6)
+            gear[k] = 1.0
+            spec.add_actuator(name=f"{prefix}{k}", trntype=site, target=target, refsite=WORLD_REF_SITE, gear=gear)
+
+
+def quat_to_mat(q: np.ndarray) -> np.ndarray:
+    """(w, x, y, z) -> 3x3 rotation matrix."""
+    out = np.empty(9)
+    mujoco.mju_quat2Mat(out, np.asarray(q, dtype=np.float64))
+    return out.reshape(3, 3)
+
+
+class ImpedanceController:
+    """Writes an :class:`ImpedanceCommand` (or a hand wrench) into a model built with the impedance actuators."""
+
+    def __init__(self, model: mujoco.MjModel) -> None:
+        self.model = model
+        aid = lambda name: model.actuator(name).id  # noqa: E731
+        self._pos = np.array([aid(f"imp_pos{k}") for k in range(3)])
+        self._rot = np.array([aid(f"imp_rot{k}") for k in range(3)])
+        self._ff = np.array([aid(f"imp_ff{k}") for k in range(6)])
+        self._hand = np.array([aid(f"hand{k}") for k in range(6)])
+        adr = model.actuator_ctrladr
+        self._pos_ctrl = adr[self._pos]
+        self._ff_ctrl = adr[self._ff]
+        self._hand_ctrl = adr[self._hand]
+        self._pos_act = model.actuator_actadr[self._pos]
+        self._frame_mocap = model.body_mocapid[model.body(STIFFNESS_FRAME_BODY).id]
+        self._rot_mocap = model.body_mocapid[model.body(TARGET_ROT_BODY).id]
+        self._tcp = model.site(TCP_SITE).id
+        self._jac = np.zeros((6, model.nv))
+        self._minv_jt = np.zeros((6, model.nv))
+        self._frame_quat = np.array([1.0, 0.0, 0.0, 0.0])
+
+    # -- state -----------------------------------------------------------------------------------------------
+    def tcp_pose(self, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
+        """Current TCP position (m) and orientation quaternion, base frame."""
+        quat = np.empty(4)
+        mujoco.mju_mat2Quat(quat, data.site_xmat[self._tcp])
+        return data.site_xpos[self._tcp].copy(), quat
+
+    def apparent_inertia(self, data: mujoco.MjData) -> np.ndarray:
+        """Operational-space inverse inertia J M^-1 J^T (6x6) of the TCP: [lin; ang] rows, world axes."""
+        mujoco.mj_jacSite(self.model, data, self._jac[:3], self._jac[3:], self._tcp)
+        mujoco.mj_solveM(self.model, data, self._minv_jt, self._jac)
+        return self._jac @ self._minv_jt.T
+
+    # -- commands --------------------------------------------------------------------------------------------
+    def reset(self, data: mujoco.MjData, command: ImpedanceCommand) -> None:
+        """Apply ``command`` with the set-point filter state already at its target (no start-up transient)."""
+        self.apply(data, command)
+        v = quat_to_mat(command.stiffness_frame)
+        data.act[self._pos_act] = v.T @ command.pos
+
+    def apply(self, data: mujoco.MjData, command: ImpedanceCommand) -> None:
+        """Write ``command`` into mocap poses, servo gains and motor controls (call once per control step)."""
+        m = self.model
+        v = quat_to_mat(command.stiffness_frame)
+        if not np.array_equal(command.stiffness_frame, self._frame_quat):
+            # Re-express the filtered set-point in the new frame so a frame change does not jerk the target.
+            old = quat_to_mat(self._frame_quat)
+            data.act[self._pos_act] = v.T @ (old @ data.act[self._pos_act])
+            self._frame_quat = command.stiffness_frame.copy()
+        data.mocap_quat[self._frame_mocap] = command.stiffness_frame
+        data.mocap_quat[self._rot_mocap] = command.quat
+        data.mocap_pos[self._rot_mocap] = command.pos
+        data.ctrl[self._pos_ctrl] = v.T @ command.pos
+
+        lam_inv = self.apparent_inertia(data)
+        r = quat_to_mat(command.quat)
+        m_pos = 1.0 / np.maximum(np.einsum("ij,ik,kj->j", v, lam_inv[:3, :3], v), 1e-9)
+        m_rot = 1.0 / np.maximum(np.einsum("ij,ik,kj->j", r, lam_inv[3:, 3:], r), 1e-9)
+        k_pos, k_rot = command.stiffness_pos, command.stiffness_rot
+        kv_pos = 2.0 * command.damping_ratio * np.sqrt(np.maximum(k_pos, K_FLOOR_POS) * m_pos)
+        kv_rot = 2.0 * command.damping_ratio * np.sqrt(np.maximum(k_rot, K_FLOOR_ROT) * m_rot)
+        m.actuator_gainprm[self._pos, 0] = k_pos
+        m.actuator_biasprm[self._pos, 1] = -k_pos
+        m.actuator_biasprm[self._pos, 2] = -kv_pos
+        m.actuator_gainprm[self._rot, 0] = k_rot
+        m.actuator_biasprm[self._rot, 1] = -k_rot
+        m.actuator_biasprm[self._rot, 2] = -kv_rot
+        data.ctrl[self._ff_ctrl] = command.wrench
+
+    def apply_hand_wrench(self, data: mujoco.MjData, wrench: np.ndarray) -> None:
+        """Set the hand wrench (force N, torque N m; world axes) a person applies at the flange."""
+        data.ctrl[self._hand_ctrl] = wrench
