@@ -1,0 +1,230 @@
+"""Action modes: how an env action becomes an :class:`ImpedanceCommand` (or a hand wrench), with rate limits.
+
+=====================  ======  ===================================================================================
+mode                   dim     action
+=====================  ======  ===================================================================================
+``delta_pose``         6       [-1, 1]: TCP displacement (x max_speed * dt, m) and rotation vector
+                               (x max_angular_speed * dt, rad), world axes, from the current TCP pose (robosuite
+                               OSC convention). Fixed stiffness. The RL default.
+``variable_impedance`` 12      ``delta_pose`` + 6 normalised log-stiffnesses in [-1, 1] mapping to
+                               [k_min, k_max] per axis (translational world axes, rotational target axes): VICES
+                               (Martin-Martin et al. 2019).
+``impedance``          24      SI units, absolute: target position (3, m), target quaternion (4), translational
+                               stiffness (3, N/m), stiffness-frame quaternion (4), rotational stiffness (3,
+                               N m/rad), damping ratio (1), feed-forward wrench (6, N and N m, world axes). The
+                               target is rate-limited to max_speed / max_angular_speed.
+``kinesthetic``        6       hand wrench (N, N m; world axes) a person applies at the flange of the
+                               gravity-compensated, zero-stiffness, damped arm.
+=====================  ======  ===================================================================================
+
+Values outside the box are clipped (as Gymnasium's ``ClipAction`` would); NaN, inf and wrong shapes raise
+``ValueError`` in the env before reaching a mode.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+from gymnasium import spaces
+
+from force_envs.control.command import ImpedanceCommand
+
+
+@dataclass(frozen=True)
+class ModeLimits:
+    """Limits shared by the modes. Units: m/s, rad/s, N/m, N m/rad, N, N m; workspace in the base frame (m)."""
+
+    max_speed: float = 0.15
+    max_angular_speed: float = 0.8
+    stiffness_pos: float = 1500.0  # fixed stiffness of delta_pose
+    stiffness_rot: float = 40.0
+    k_pos_range: tuple[float, float] = (50.0, 5000.0)
+    k_rot_range: tuple[float, float] = (2.0, 150.0)
+    max_force: float = 60.0
+    max_torque: float = 6.0
+    workspace_low: tuple[float, float, float] = (0.05, -0.45, 0.0)
+    workspace_high: tuple[float, float, float] = (0.75, 0.45, 0.6)
+
+
+def rotvec_to_quat(rotvec: np.ndarray) -> np.ndarray:
+    """Rotation vector (rad) -> unit quaternion (w, x, y, z)."""
+    q = np.empty(4)
+    angle = float(np.linalg.norm(rotvec))
+    if angle < 1e-12:
+        return np.array([1.0, 0.0, 0.0, 0.0])
+    mujoco.mju_axisAngle2Quat(q, rotvec / angle, angle)
+    return q
+
+
+def quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Hamilton product a * b of (w, x, y, z) quaternions."""
+    out = np.empty(4)
+    mujoco.mju_mulQuat(out, a, b)
+    return out
+
+
+def quat_to_rotvec(q: np.ndarray) -> np.ndarray:
+    """Unit quaternion -> rotation vector (rad), shortest way round."""
+    out = np.empty(3)
+    mujoco.mju_quat2Vel(out, q if q[0] >= 0 else -q, 1.0)
+    return out
+
+
+def _clip_norm(v: np.ndarray, limit: float) -> np.ndarray:
+    n = float(np.linalg.norm(v))
+    return v if n <= limit else v * (limit / n)
+
+
+class ActionMode(ABC):
+    """Maps actions to robot commands. One instance per env; ``dt`` is the control period (s)."""
+
+    name: str
+    kinesthetic: bool = False
+
+    def __init__(self, dt: float, limits: ModeLimits) -> None:
+        self.dt = dt
+        self.limits = limits
+        self._low = np.asarray(limits.workspace_low)
+        self._high = np.asarray(limits.workspace_high)
+        self.space = self._make_space()
+
+    @abstractmethod
+    def _make_space(self) -> spaces.Box: ...
+
+    def reset(self, tcp_pos: np.ndarray, tcp_quat: np.ndarray) -> ImpedanceCommand:
+        """The command that holds the robot where it is at the start of an episode."""
+        self.target_pos = tcp_pos.copy()
+        self.target_quat = tcp_quat.copy()
+        return self.hold(tcp_pos, tcp_quat)
+
+    def hold(self, pos: np.ndarray, quat: np.ndarray) -> ImpedanceCommand:
+        """Stiff hold at ``pos``/``quat`` with the mode's default stiffness."""
+        lim = self.limits
+        return ImpedanceCommand(
+            pos=pos, quat=quat, stiffness_pos=np.full(3, lim.stiffness_pos), stiffness_rot=np.full(3, lim.stiffness_rot)
+        )
+
+    @abstractmethod
+    def command(self, action: np.ndarray, tcp_pos: np.ndarray, tcp_quat: np.ndarray) -> ImpedanceCommand:
+        """The command for a validated ``action`` given the current TCP pose (base frame)."""
+
+    def _delta_target(self, delta: np.ndarray, tcp_pos: np.ndarray, tcp_quat: np.ndarray) -> None:
+        lim = self.limits
+        self.target_pos = np.clip(tcp_pos + delta[:3] * lim.max_speed * self.dt, self._low, self._high)
+        self.target_quat = quat_mul(rotvec_to_quat(delta[3:] * lim.max_angular_speed * self.dt), tcp_quat)
+
+    def encode_delta(self, from_pos: np.ndarray, from_quat: np.ndarray, to_pos: np.ndarray, to_quat: np.ndarray):
+        """The ``delta_pose`` action (6,) moving the target from one pose to the next, clipped to [-1, 1].
+
+        Used by the recorder to store teachers' motions in the RL action space (BC / replay-buffer seeding).
+        """
+        lim = self.limits
+        conj = np.array([from_quat[0], -from_quat[1], -from_quat[2], -from_quat[3]])
+        rot = quat_to_rotvec(quat_mul(to_quat, conj))
+        a = np.concatenate(
+            [(to_pos - from_pos) / (lim.max_speed * self.dt), rot / (lim.max_angular_speed * self.dt)]
+        )
+        return np.clip(a, -1.0, 1.0)
+
+
+class DeltaPose(ActionMode):
+    name = "delta_pose"
+
+    def _make_space(self) -> spaces.Box:
+        return spaces.Box(-1.0, 1.0, shape=(6,), dtype=np.float32)
+
+    def command(self, action, tcp_pos, tcp_quat):
+        self._delta_target(action, tcp_pos, tcp_quat)
+        return self.hold(self.target_pos, self.target_quat)
+
+
+class VariableImpedance(ActionMode):
+    name = "variable_impedance"
+
+    def _make_space(self) -> spaces.Box:
+        return spaces.Box(-1.0, 1.0, shape=(12,), dtype=np.float32)
+
+    def stiffness(self, normalised: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Normalised log-stiffness in [-1, 1] (6,) -> (k_pos (3,) N/m, k_rot (3,) N m/rad)."""
+        u = (np.clip(normalised, -1.0, 1.0) + 1.0) / 2.0
+        lp, lr = np.log(self.limits.k_pos_range), np.log(self.limits.k_rot_range)
+        return np.exp(lp[0] + u[:3] * (lp[1] - lp[0])), np.exp(lr[0] + u[3:] * (lr[1] - lr[0]))
+
+    def normalise(self, k_pos: np.ndarray, k_rot: np.ndarray) -> np.ndarray:
+        """Inverse of :meth:`stiffness` (clipped to the ranges)."""
+        lp, lr = np.log(self.limits.k_pos_range), np.log(self.limits.k_rot_range)
+        up = (np.log(np.clip(k_pos, *self.limits.k_pos_range)) - lp[0]) / (lp[1] - lp[0])
+        ur = (np.log(np.clip(k_rot, *self.limits.k_rot_range)) - lr[0]) / (lr[1] - lr[0])
+        return np.concatenate([up, ur]) * 2.0 - 1.0
+
+    def command(self, action, tcp_pos, tcp_quat):
+        self._delta_target(action[:6], tcp_pos, tcp_quat)
+        k_pos, k_rot = self.stiffness(action[6:])
+        return ImpedanceCommand(pos=self.target_pos, quat=self.target_quat, stiffness_pos=k_pos, stiffness_rot=k_rot)
+
+
+class Impedance(ActionMode):
+    name = "impedance"
+
+    def _make_space(self) -> spaces.Box:
+        lim = self.limits
+        kp, kr = lim.k_pos_range[1], lim.k_rot_range[1]
+        f, t = lim.max_force, lim.max_torque
+        low = np.r_[self._low, -np.ones(4), np.zeros(3), -np.ones(4), np.zeros(3), 0.0, [-f] * 3, [-t] * 3]
+        high = np.r_[self._high, np.ones(4), [kp] * 3, np.ones(4), [kr] * 3, 2.0, [f] * 3, [t] * 3]
+        return spaces.Box(low.astype(np.float32), high.astype(np.float32), dtype=np.float32)
+
+    @staticmethod
+    def pack(command: ImpedanceCommand) -> np.ndarray:
+        """The action (24,) that requests ``command``."""
+        c = command
+        return np.concatenate(
+            [c.pos, c.quat, c.stiffness_pos, c.stiffness_frame, c.stiffness_rot, [c.damping_ratio], c.wrench]
+        ).astype(np.float32)
+
+    def command(self, action, tcp_pos, tcp_quat):
+        lim = self.limits
+        a = np.asarray(action, dtype=np.float64)
+        step = _clip_norm(a[:3] - self.target_pos, lim.max_speed * self.dt)
+        self.target_pos = self.target_pos + step
+        goal = a[3:7] if np.linalg.norm(a[3:7]) > 1e-9 else self.target_quat
+        goal = goal / np.linalg.norm(goal)
+        conj = np.array([self.target_quat[0], *(-self.target_quat[1:])])
+        rot = _clip_norm(quat_to_rotvec(quat_mul(goal, conj)), lim.max_angular_speed * self.dt)
+        self.target_quat = quat_mul(rotvec_to_quat(rot), self.target_quat)
+        frame = a[10:14] if np.linalg.norm(a[10:14]) > 1e-9 else np.array([1.0, 0.0, 0.0, 0.0])
+        return ImpedanceCommand(
+            pos=self.target_pos, quat=self.target_quat, stiffness_pos=a[7:10], stiffness_frame=frame,
+            stiffness_rot=a[14:17], damping_ratio=float(a[17]), wrench=a[18:24],
+        )
+
+
+class Kinesthetic(ActionMode):
+    name = "kinesthetic"
+    kinesthetic = True
+
+    def _make_space(self) -> spaces.Box:
+        f, t = self.limits.max_force, self.limits.max_torque
+        high = np.array([f] * 3 + [t] * 3, dtype=np.float32)
+        return spaces.Box(-high, high, dtype=np.float32)
+
+    def reset(self, tcp_pos, tcp_quat):
+        super().reset(tcp_pos, tcp_quat)
+        return self.command(np.zeros(6), tcp_pos, tcp_quat)
+
+    def command(self, action, tcp_pos, tcp_quat):
+        """Zero stiffness, damped (see ``impedance.K_FLOOR_*``); the action itself is the hand wrench."""
+        return ImpedanceCommand(pos=tcp_pos, quat=tcp_quat, stiffness_pos=np.zeros(3), stiffness_rot=np.zeros(3))
+
+
+MODES: dict[str, type[ActionMode]] = {m.name: m for m in (DeltaPose, VariableImpedance, Impedance, Kinesthetic)}
+
+
+def make_mode(name: str, dt: float, limits: ModeLimits | None = None) -> ActionMode:
+    """Instantiate the action mode called ``name`` for control period ``dt`` (s)."""
+    if name not in MODES:
+        raise ValueError(f"control must be one of {sorted(MODES)}, got {name!r}")
+    return MODES[name](dt, limits or ModeLimits())

@@ -1,0 +1,256 @@
+"""The base Gymnasium env: owns the loop, the robot, the controller and the sensor model; a :class:`Task` owns the rest.
+
+Observation (a ``Dict``; all base frame, SI units):
+
+==================  =========  =================================================================================
+key                 shape      meaning
+==================  =========  =================================================================================
+``tcp_pos``         (3,)       tool centre point position (m)
+``tcp_quat``        (4,)       TCP orientation (w, x, y, z); the tool z axis points away from the flange
+``tcp_linvel``      (3,)       TCP linear velocity (m/s)
+``tcp_angvel``      (3,)       TCP angular velocity (rad/s)
+``wrench``          (6,)       sensed external wrench on the tool, gravity-compensated, sensor frame (N, N m)
+``wrench_world``    (6,)       the same in the base frame
+``wrench_raw``      (6,)       raw sensor reading (flange on tool, sensor frame, weight included)
+``joint_pos``       (10,)/(7,) Jaco: (sin, cos) of continuous joints 1, 4, 5, 6 then joints 2, 3 (rad);
+                               floating: free-joint position (3) and quaternion (4)
+``joint_vel``       (6,)       joint velocities (rad/s; floating: linear then angular velocity)
+``time``            (1,)       elapsed episode time (s)
+task keys                      the task's public inputs (see the task's docstring)
+``priv_*``                     hidden task state, only with ``privileged=True``
+==================  =========  =================================================================================
+
+Action: see :mod:`force_envs.control.action_modes` (``control=`` keyword). ``info`` always has ``is_success`` and
+``physics_diverged``; the task's metrics are added when the episode ends (terminated or truncated).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium as gym
+import mujoco
+import numpy as np
+from gymnasium import spaces
+
+from force_envs.control.action_modes import make_mode
+from force_envs.control.impedance import ImpedanceController, add_impedance_actuators
+from force_envs.ft_sensor import FTNoise, FTSensor
+from force_envs.sim.kinematics import solve_site_ik
+from force_envs.sim.robot import FLANGE, JACO_HOME, JointParams
+from force_envs.sim.scene import build_scene, compile_scene
+from force_envs.sim.tool import FLANGE_TO_TOOL_QUAT, TCP_SITE
+from force_envs.task import StepState, Task
+
+_BADQACC = int(mujoco.mjtWarning.mjWARN_BADQACC)
+
+
+def _box(shape: tuple[int, ...]) -> spaces.Box:
+    return spaces.Box(-np.inf, np.inf, shape=shape, dtype=np.float64)
+
+
+class ForceEnv(gym.Env):
+    """A torque-controlled arm with a wrist F/T sensor doing one :class:`Task`.
+
+    Args:
+        task: the task instance (its file documents its own keywords).
+        robot: ``"jaco"`` (default, dm-control's Kinova Jaco) or ``"floating"`` (a 6-DOF floating flange).
+        control: action mode, see :mod:`force_envs.control.action_modes`.
+        control_hz: policy rate (Hz); physics runs at 500 Hz, so ``500 / control_hz`` must be an integer.
+        privileged: add the task's hidden state (``priv_*`` keys) to the observation.
+        ft_noise: sensor imperfections (default: ideal).
+        randomize_joints: draw the Jaco's armature and friction from :class:`JointParams` ranges each reset.
+        max_episode_seconds: override the task's episode length (s).
+        render_mode: ``None`` or ``"rgb_array"`` (offscreen; set ``MUJOCO_GL=egl`` or ``osmesa`` headless).
+        width, height, camera: render size (px) and camera name (``"front"`` or ``"side"``).
+    """
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 25}
+
+    def __init__(
+        self,
+        task: Task,
+        robot: str = "jaco",
+        control: str = "delta_pose",
+        control_hz: float = 20.0,
+        privileged: bool = False,
+        ft_noise: FTNoise | None = None,
+        randomize_joints: bool = False,
+        max_episode_seconds: float | None = None,
+        render_mode: str | None = None,
+        width: int = 480,
+        height: int = 360,
+        camera: str = "front",
+    ) -> None:
+        if render_mode not in (None, "rgb_array"):
+            raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
+        self.task = task
+        self.privileged = privileged
+        self.randomize_joints = randomize_joints
+        self.render_mode = render_mode
+        spec, self.scene = build_scene(robot, task.tool, add_fixtures=task.add_fixtures)
+        physics_dt = spec.option.timestep
+        n_sub = round(1.0 / (control_hz * physics_dt))
+        if n_sub < 1 or abs(n_sub * physics_dt * control_hz - 1.0) > 1e-9:
+            raise ValueError(f"control_hz={control_hz} must divide the physics rate {1 / physics_dt:.0f} Hz")
+        self.n_substeps = n_sub
+        self.dt = n_sub * physics_dt
+        self.metadata = {**self.metadata, "render_fps": int(round(1.0 / self.dt))}
+        add_impedance_actuators(spec, setpoint_tau=self.dt / 4.0)
+        self.model = compile_scene(spec)
+        self.data = mujoco.MjData(self.model)
+        task.bind(self.model)
+
+        self.mode = make_mode(control, self.dt, task.limits)
+        self.action_space = self.mode.space
+        self.controller = ImpedanceController(self.model)
+        self.sensor = FTSensor(self.model, self.data, ft_noise or FTNoise(), self.dt)
+        self.max_episode_seconds = max_episode_seconds or task.max_episode_seconds
+        self._max_steps = int(round(self.max_episode_seconds / self.dt))
+
+        robot_info = self.scene.robot
+        jids = [self.model.joint(n).id for n in robot_info.joint_names]
+        self._qadr = np.array([self.model.jnt_qposadr[j] for j in jids])
+        self._dofs = np.concatenate([np.arange(self.model.jnt_dofadr[j], self.model.jnt_dofadr[j] + (6 if robot == "floating" else 1)) for j in jids])
+        self._continuous = np.array(robot_info.continuous, dtype=bool)
+        self._is_jaco = robot == "jaco"
+        self._tcp = self.model.site(TCP_SITE).id
+        self._vel = np.zeros(6)
+        self._base_joint_params = JointParams()
+        nq_obs = 2 * int(self._continuous.sum()) + int((~self._continuous).sum()) if self._is_jaco else 7
+
+        obs = {
+            "tcp_pos": _box((3,)), "tcp_quat": _box((4,)), "tcp_linvel": _box((3,)), "tcp_angvel": _box((3,)),
+            "wrench": _box((6,)), "wrench_world": _box((6,)), "wrench_raw": _box((6,)),
+            "joint_pos": _box((nq_obs,)), "joint_vel": _box((6,)), "time": _box((1,)),
+        }
+        obs.update(task.public_spaces())
+        if privileged:
+            obs.update(task.privileged_spaces())
+        self.observation_space = spaces.Dict(obs)
+        self._renderer: mujoco.Renderer | None = None
+        self._render_size = (height, width)
+        self._camera = camera
+        self._steps = 0
+        self._state: StepState | None = None
+
+    # ------------------------------------------------------------------------------------------------------------
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        super().reset(seed=seed)
+        m, d = self.model, self.data
+        mujoco.mj_resetData(m, d)
+        if self._is_jaco:
+            params = self._base_joint_params.sample(self.np_random) if self.randomize_joints else self._base_joint_params
+            armature, friction, damping = params.arrays()
+            m.dof_armature[self._dofs] = armature
+            m.dof_frictionloss[self._dofs] = friction
+        pos, quat = self.task.reset(m, d, self.np_random, dict(options or {}))
+        self._place_robot(pos, quat)
+        command = self.mode.reset(*self.controller.tcp_pose(d))
+        self.controller.reset(d, command)
+        self.controller.apply_hand_wrench(d, np.zeros(6))
+        mujoco.mj_forward(m, d)
+        self.sensor.reset(d, self.np_random)
+        self._steps = 0
+        self._warnings = d.warning[_BADQACC].number
+        self._energy = 0.0
+        self._state = self._step_state()
+        return self._observation(), {"is_success": False, "physics_diverged": False}
+
+    def _place_robot(self, pos: np.ndarray, quat: np.ndarray) -> None:
+        m, d = self.model, self.data
+        if self._is_jaco:
+            d.qpos[self._qadr] = JACO_HOME
+            residual = solve_site_ik(m, d, TCP_SITE, pos, quat, self._dofs)
+            if residual > 1e-3:
+                raise RuntimeError(f"the Jaco cannot reach the task start pose {pos} (IK residual {residual:.4f})")
+        else:
+            # Free joint: flange pose such that the TCP lands on (pos, quat).
+            tool_quat = np.asarray(FLANGE_TO_TOOL_QUAT, dtype=float)
+            conj = np.array([tool_quat[0], *(-tool_quat[1:])])
+            flange_quat = np.empty(4)
+            mujoco.mju_mulQuat(flange_quat, quat, conj)
+            d.qpos[self._qadr[0] : self._qadr[0] + 7] = np.r_[np.zeros(3), flange_quat]
+            mujoco.mj_kinematics(m, d)
+            offset = d.site_xpos[self._tcp] - d.xpos[m.body(FLANGE).id]
+            d.qpos[self._qadr[0] : self._qadr[0] + 3] = pos - offset
+            mujoco.mj_forward(m, d)
+
+    def step(self, action):
+        if self._state is None:
+            raise RuntimeError("call reset() before step()")
+        a = np.asarray(action, dtype=np.float64)
+        if a.shape != self.action_space.shape:
+            raise ValueError(f"action must have shape {self.action_space.shape}, got {a.shape}")
+        if not np.all(np.isfinite(a)):
+            raise ValueError(f"action must be finite, got {a}")
+        a = np.clip(a, self.action_space.low, self.action_space.high)
+        m, d = self.model, self.data
+        state = self._state
+        command = self.mode.command(a, state.tcp_pos, state.tcp_quat)
+        self.controller.apply(d, command)
+        if self.mode.kinesthetic:
+            self.controller.apply_hand_wrench(d, a)
+        mujoco.mj_step(m, d, nstep=self.n_substeps)
+        self._steps += 1
+        diverged = d.warning[_BADQACC].number > self._warnings
+        self.sensor.update(d, self.np_random)
+        self._state = state = self._step_state()
+        reward, terminated, info = self.task.step(state)
+        truncated = diverged or self._steps >= self._max_steps
+        info["physics_diverged"] = bool(diverged)
+        if diverged:
+            reward, info["is_success"] = 0.0, False
+        if terminated or truncated:
+            info.update(self.task.episode_metrics())
+        return self._observation(), float(reward), bool(terminated and not diverged), bool(truncated), info
+
+    # ------------------------------------------------------------------------------------------------------------
+    def _step_state(self) -> StepState:
+        m, d = self.model, self.data
+        pos, quat = self.controller.tcp_pose(d)
+        mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_SITE, self._tcp, self._vel, 0)
+        power = float(np.abs(d.qfrc_actuator[self._dofs] * d.qvel[self._dofs]).sum())
+        return StepState(
+            model=m, data=d, time=self._steps * self.dt, dt=self.dt, tcp_pos=pos, tcp_quat=quat,
+            tcp_linvel=self._vel[3:].copy(), tcp_angvel=self._vel[:3].copy(), wrench=self.sensor.sensor,
+            wrench_world=self.sensor.world, joint_power=power,
+        )
+
+    def _observation(self) -> dict[str, np.ndarray]:
+        d, s = self.data, self._state
+        q = d.qpos[self._qadr]
+        if self._is_jaco:
+            c = self._continuous
+            joint_pos = np.concatenate([np.sin(q[c]), np.cos(q[c]), q[~c]])
+        else:
+            joint_pos = d.qpos[self._qadr[0] : self._qadr[0] + 7].copy()
+        obs = {
+            "tcp_pos": s.tcp_pos, "tcp_quat": s.tcp_quat, "tcp_linvel": s.tcp_linvel, "tcp_angvel": s.tcp_angvel,
+            "wrench": s.wrench, "wrench_world": s.wrench_world, "wrench_raw": self.sensor.raw,
+            "joint_pos": joint_pos, "joint_vel": d.qvel[self._dofs].copy(), "time": np.array([s.time]),
+        }
+        obs.update(self.task.public_obs())
+        if self.privileged:
+            obs.update(self.task.privileged_obs(s))
+        return obs
+
+    @property
+    def step_state(self) -> StepState:
+        """The latest :class:`StepState` (teachers may read privileged scene state through it)."""
+        if self._state is None:
+            raise RuntimeError("call reset() first")
+        return self._state
+
+    def render(self):
+        if self.render_mode != "rgb_array":
+            return None
+        if self._renderer is None:
+            self._renderer = mujoco.Renderer(self.model, *self._render_size)
+        self._renderer.update_scene(self.data, camera=self._camera)
+        return self._renderer.render()
+
+    def close(self) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None

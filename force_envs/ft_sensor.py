@@ -1,0 +1,103 @@
+"""The wrist force/torque sensor model: raw reading, gravity compensation, noise, bias and low-pass filtering.
+
+Raw channel: MuJoCo's ``force`` and ``torque`` sensors at the ``ft`` site, i.e. the wrench (f, t) the flange exerts
+on everything below the sensor, in the sensor frame. A hanging tool of mass m reads f = -R^T m g (DESIGN.md).
+
+Compensated channel (DESIGN.md, "F/T convention"): the external wrench the environment exerts on the tool,
+
+    F_ext = -R f - m g,        T_ext = -R t - (c - p) x (m g)        (world axes, torque about the sensor origin p)
+
+with R the sensor orientation, m and c the tool's mass and centre of mass from a calibration at build time (as a
+real robot's payload setting). Inertial forces are ignored, as in seed 000 eq. 8. Pressing the tool onto a surface
+gives F_ext along the surface normal, away from the surface.
+
+Imperfections, all optional and drawn from the env's own seeded RNG so ``reset(seed=s)`` replays bit for bit:
+white Gaussian noise per sample, a constant bias per episode, and a first-order low-pass filter with cut-off
+``lowpass_hz`` (seed 000 smooths its wrench with a Butterworth filter, seed 004 with a 1 Hz one) applied to the raw
+channel at the control rate before compensation.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from force_envs.sim.tool import FORCE_SENSOR, FT_SITE, TOOL_BODY, TORQUE_SENSOR
+
+
+@dataclass(frozen=True)
+class FTNoise:
+    """Sensor imperfections. Units: force channels N, torque channels N m; ``lowpass_hz`` in Hz (None: off).
+
+    Defaults are an ideal sensor. An ATI Mini45-class sensor is roughly ``noise_std=(0.05,)*3 + (0.002,)*3``.
+    """
+
+    noise_std: tuple[float, ...] = (0.0,) * 6
+    bias_std: tuple[float, ...] = (0.0,) * 6
+    lowpass_hz: float | None = None
+
+    def __post_init__(self) -> None:
+        for name in ("noise_std", "bias_std"):
+            value = np.asarray(getattr(self, name), dtype=float)
+            if value.shape != (6,) or np.any(value < 0) or not np.all(np.isfinite(value)):
+                raise ValueError(f"FTNoise.{name} must be 6 finite values >= 0, got {getattr(self, name)}")
+        if self.lowpass_hz is not None and not self.lowpass_hz > 0:
+            raise ValueError(f"FTNoise.lowpass_hz must be > 0 or None, got {self.lowpass_hz}")
+
+
+class FTSensor:
+    """Reads, corrupts, filters and gravity-compensates the wrist wrench once per control step."""
+
+    def __init__(self, model: mujoco.MjModel, data: mujoco.MjData, noise: FTNoise, sample_dt: float) -> None:
+        self.noise = noise
+        self._site = model.site(FT_SITE).id
+        fadr = model.sensor(FORCE_SENSOR).adr[0]
+        tadr = model.sensor(TORQUE_SENSOR).adr[0]
+        self._adr = np.r_[fadr : fadr + 3, tadr : tadr + 3]
+        self._std = np.asarray(noise.noise_std, dtype=float)
+        self._bias_std = np.asarray(noise.bias_std, dtype=float)
+        self._noisy = bool(np.any(self._std > 0))
+        self._alpha = 1.0 - np.exp(-2.0 * np.pi * noise.lowpass_hz * sample_dt) if noise.lowpass_hz else 1.0
+        self._gravity = model.opt.gravity.copy()
+        self.mass, self.com_sensor = self._calibrate(model, data)
+        self._weight = self.mass * self._gravity
+        self._bias = np.zeros(6)
+        self._state = np.zeros(6)
+        self.raw = np.zeros(6)
+        self.world = np.zeros(6)
+        self.sensor = np.zeros(6)
+
+    def _calibrate(self, model: mujoco.MjModel, data: mujoco.MjData) -> tuple[float, np.ndarray]:
+        """Tool mass (kg) and centre of mass (m, sensor frame) from the model at its current configuration."""
+        mujoco.mj_kinematics(model, data)
+        mujoco.mj_comPos(model, data)
+        tool = model.body(TOOL_BODY).id
+        mass = float(model.body_subtreemass[tool])
+        rot = data.site_xmat[self._site].reshape(3, 3)
+        com = rot.T @ (data.subtree_com[tool] - data.site_xpos[self._site])
+        return mass, com
+
+    def reset(self, data: mujoco.MjData, rng: np.random.Generator) -> None:
+        """Draw this episode's bias and start the filter at the current (noise-free) reading."""
+        self._bias = rng.normal(0.0, self._bias_std) if np.any(self._bias_std > 0) else np.zeros(6)
+        self._state = data.sensordata[self._adr] + self._bias
+        self._compensate(data)
+
+    def update(self, data: mujoco.MjData, rng: np.random.Generator) -> None:
+        """Take one sample (after ``mj_step``) and refresh :attr:`raw`, :attr:`world`, :attr:`sensor`."""
+        sample = data.sensordata[self._adr] + self._bias
+        if self._noisy:
+            sample = sample + rng.normal(0.0, self._std)
+        self._state += self._alpha * (sample - self._state)
+        self._compensate(data)
+
+    def _compensate(self, data: mujoco.MjData) -> None:
+        rot = data.site_xmat[self._site].reshape(3, 3)
+        self.raw = self._state.copy()
+        lever = rot @ self.com_sensor
+        f_world = -rot @ self._state[:3] - self._weight
+        t_world = -rot @ self._state[3:] - np.cross(lever, self._weight)
+        self.world = np.concatenate([f_world, t_world])
+        self.sensor = np.concatenate([rot.T @ f_world, rot.T @ t_world])

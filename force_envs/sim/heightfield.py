@@ -1,0 +1,72 @@
+"""Curved workpieces as MuJoCo height fields built from an analytic height function.
+
+The analytic function stays the source of truth for normals, curvature and paths; the height field (a grid of
+``n x n`` samples, convex prisms in MuJoCo's collider) is what the physics touches. With the default 161 samples
+over 0.4 m (2.5 mm spacing) the two differ by well under 0.1 mm on the smooth surfaces used here.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from force_envs.sim.contact import WORKPIECE, set_contact
+
+#: h(u, v) -> (height m, dh/du, dh/dv, d2h/du2, d2h/dv2, d2h/dudv); u, v (m) in the workpiece frame, arrays.
+HeightFn = Callable[[np.ndarray, np.ndarray], tuple[np.ndarray, ...]]
+
+
+@dataclass(frozen=True)
+class Workpiece:
+    """A square workpiece of side ``size`` (m) centred at ``center`` (x, y; m, base frame) on the table.
+
+    The surface is z = base_height + height(u, v) with u = x - cx, v = y - cy; ``height`` >= 0 everywhere.
+    """
+
+    center: tuple[float, float]
+    size: float
+    base_height: float
+    height: HeightFn
+    samples: int = 161
+
+    def local(self, xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        xy = np.asarray(xy, dtype=float)
+        return xy[..., 0] - self.center[0], xy[..., 1] - self.center[1]
+
+    def surface_z(self, xy: np.ndarray) -> np.ndarray:
+        """Surface height (m, base frame) above points ``xy`` (..., 2)."""
+        return self.base_height + self.height(*self.local(xy))[0]
+
+    def normal(self, xy: np.ndarray) -> np.ndarray:
+        """Outward unit normal (..., 3) at the surface above ``xy``."""
+        _, hu, hv, *_ = self.height(*self.local(xy))
+        n = np.stack([-hu, -hv, np.ones_like(hu)], axis=-1)
+        return n / np.linalg.norm(n, axis=-1, keepdims=True)
+
+    def mean_curvature(self, xy: np.ndarray) -> np.ndarray:
+        """Mean curvature (1/m), positive where the surface is convex (a dome top), at the surface above ``xy``."""
+        _, hu, hv, huu, hvv, huv = self.height(*self.local(xy))
+        g = 1.0 + hu**2 + hv**2
+        return -((1 + hv**2) * huu - 2 * hu * hv * huv + (1 + hu**2) * hvv) / (2.0 * g**1.5)
+
+    def add_to(self, spec: mujoco.MjSpec, name: str) -> None:
+        """Add the height-field asset, a body ``name`` and its geom (workpiece contact profile) to ``spec``."""
+        n = self.samples
+        half = self.size / 2.0
+        g = np.linspace(-half, half, n)
+        u, v = np.meshgrid(g, g)  # row index runs along v (y), column along u (x), as MuJoCo's hfield
+        h = self.height(u, v)[0]
+        top = float(h.max())
+        if h.min() < 0:
+            raise ValueError("workpiece height function must be >= 0 over the footprint")
+        hfield = spec.add_hfield(name=f"{name}_hfield", size=(half, half, max(top, 1e-6), 0.02), nrow=n, ncol=n)
+        hfield.userdata = (h / max(top, 1e-6)).ravel().tolist()
+        body = spec.worldbody.add_body(name=name, pos=(*self.center, self.base_height))
+        geom = body.add_geom(
+            name=f"{name}_geom", type=mujoco.mjtGeom.mjGEOM_HFIELD, hfieldname=f"{name}_hfield",
+            rgba=(0.72, 0.74, 0.78, 1),
+        )
+        set_contact(geom, WORKPIECE)

@@ -1,0 +1,1 @@
+"""One small file per task; each defines a :class:`force_envs.task.Task` subclass."""

@@ -1,0 +1,236 @@
+"""Polish-v0: polish a curved workpiece along a path with the force a skilled worker would use (seed 000 sec. 4.1).
+
+Scene: a 400 x 400 mm curved aluminium-like workpiece (seed 000 Fig. 6 uses 400 x 400 x 300 mm; ours is 70 mm
+high so the whole surface is within the Jaco's reach with the tool normal to it, DESIGN.md) centred 0.44 m in
+front of the robot. The tool is a polishing head with a hemispherical felt pad on a 5000 N/m passive mount
+(:data:`force_envs.sim.tool.POLISHING_HEAD`).
+
+Paths (seed 000 sec. 4.1.1): the surface's intersection with a vertical half-plane through the workpiece's centre
+at angle ``path_angle`` (degrees from the base x axis), from 15 mm to 170 mm from the centre. The paper uses 36
+planes 10 degrees apart; ``reset(options={"path_angle": a})`` picks one, otherwise an angle is drawn uniformly in
+[0, 360). The path is the task's public input: 32 waypoints on the surface and the surface normals there (what a
+CAD/VTK path generator gives, seed 000 sec. 4.1.3).
+
+Hidden: the skilled worker's force map F*(x) (N), smooth over the surface, higher on convex (high mean
+curvature) regions and rising toward +x. It is what the demonstrations teach; policies never observe it.
+
+Observation: the base env's keys (see :mod:`force_envs.env`) plus
+
+=================  =======  ==========================================================================
+``path_points``    (32, 3)  waypoints on the surface (m, base frame), from the path start to its end
+``path_normals``   (32, 3)  outward unit surface normals at the waypoints
+=================  =======  ==========================================================================
+
+and with ``privileged=True``: ``priv_force_target`` (1,) F* at the contact point (N), ``priv_contact_force`` (1,)
+the true normal contact force (N), ``priv_path_angle`` (1,) the path angle (deg).
+
+Reward (per control step, dense): 20 * (progress gained) + 0.1 * in_contact * (1 - min(|F_n - F*| / 3 N, 1))
+- 0.1 * min(path error / 10 mm, 1), with F_n the true normal contact force. Terms use hidden state, as rewards may.
+
+Episode end: terminated when progress >= 0.98 (the pad has reached the end of the path in contact); truncated at
+``max_episode_seconds`` (12 s) or on physics divergence.
+
+Metrics (``info`` at the episode end; over the contact phase, from the first contact to the end):
+``force_in_band`` fraction of steps with |F_n - F*(x)| <= 1.5 N (the worker's tolerance); ``force_rmse`` (N);
+``path_error`` mean distance (m) of the contact point from the path; ``progress`` in [0, 1] (arc length reached
+in contact / path length); ``contact_fraction``; ``mean_force`` (N). Success (``is_success``): progress >= 0.95
+and force_in_band >= 0.8. All from the simulator's true contact force (``contact_force_true`` per step), never
+from the F/T reading a policy sees.
+
+Version history: v0 (this file) initial.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import mujoco
+import numpy as np
+from gymnasium import spaces
+
+from force_envs.sim.contact import add_net_contact_sensor
+from force_envs.sim.heightfield import Workpiece
+from force_envs.sim.tool import POLISHING_HEAD, TOOL_BODY
+from force_envs.task import StepState, Task
+
+N_WAYPOINTS = 32
+PATH_R0, PATH_R1 = 0.015, 0.17
+FORCE_BAND = 1.5
+APPROACH_HEIGHT = 0.025
+WORKPIECE_BODY = "workpiece"
+CONTACT_SENSOR = "pad_workpiece_contact"
+
+
+def polish_height(u: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, ...]:
+    """Height (m) of the workpiece over its base, and its derivatives: a dome with a gentle ripple."""
+    a, s = 0.05, 0.11
+    g = a * np.exp(-(u**2 + v**2) / (2 * s**2))
+    b, ku, kv, ph = 0.006, 2 * np.pi / 0.16, 2 * np.pi / 0.2, 0.5
+    su, cu = np.sin(ku * u + ph), np.cos(ku * u + ph)
+    sv, cv = np.sin(kv * v), np.cos(kv * v)
+    h = 0.01 + g + b * (1 + su * cv)
+    hu = -g * u / s**2 + b * ku * cu * cv
+    hv = -g * v / s**2 - b * kv * su * sv
+    huu = g * (u**2 / s**4 - 1 / s**2) - b * ku**2 * su * cv
+    hvv = g * (v**2 / s**4 - 1 / s**2) - b * kv**2 * su * cv
+    huv = g * u * v / s**4 - b * ku * kv * cu * sv
+    return h, hu, hv, huu, hvv, huv
+
+
+WORKPIECE = Workpiece(center=(0.44, 0.0), size=0.4, base_height=0.02, height=polish_height)
+
+
+def force_target(workpiece: Workpiece, xy: np.ndarray) -> np.ndarray:
+    """The skilled worker's normal force F*(x) (N) over the surface: 9 N, more on convex regions, more toward +x."""
+    kappa = workpiece.mean_curvature(xy)
+    u, _ = workpiece.local(xy)
+    return 9.0 + 2.5 * np.tanh(kappa / 4.0) + 1.5 * (u / 0.2)
+
+
+def frame_quat(z_axis: np.ndarray, x_hint: np.ndarray) -> np.ndarray:
+    """Quaternion (w, x, y, z) of the frame with the given z axis and x axis as close as possible to ``x_hint``."""
+    z = z_axis / np.linalg.norm(z_axis)
+    x = x_hint - np.dot(x_hint, z) * z
+    x /= np.linalg.norm(x)
+    mat = np.column_stack([x, np.cross(z, x), z])
+    q = np.empty(4)
+    mujoco.mju_mat2Quat(q, mat.ravel())
+    return q
+
+
+class PolishTask(Task):
+    """See the module docstring. Keywords: ``workpiece`` (a :class:`Workpiece`, default the seed-000-like one)."""
+
+    tool = POLISHING_HEAD
+    max_episode_seconds = 12.0
+
+    def __init__(self, workpiece: Workpiece = WORKPIECE) -> None:
+        self.workpiece = workpiece
+        self.path_angle = 0.0
+        self._points = np.zeros((N_WAYPOINTS, 3))
+        self._normals = np.zeros((N_WAYPOINTS, 3))
+
+    # -- scene -----------------------------------------------------------------------------------------------
+    def add_fixtures(self, spec: mujoco.MjSpec) -> None:
+        self.workpiece.add_to(spec, WORKPIECE_BODY)
+        add_net_contact_sensor(spec, CONTACT_SENSOR, subtree1=TOOL_BODY, body2=WORKPIECE_BODY)
+
+    def bind(self, model: mujoco.MjModel) -> None:
+        self._contact_adr = model.sensor(CONTACT_SENSOR).adr[0]
+
+    # -- paths -----------------------------------------------------------------------------------------------
+    def path(self, angle_deg: float, n: int = N_WAYPOINTS) -> tuple[np.ndarray, np.ndarray]:
+        """``n`` points (m) and outward normals of the path at ``angle_deg``, start to end."""
+        r = np.linspace(PATH_R0, PATH_R1, n)
+        a = np.deg2rad(angle_deg)
+        xy = np.column_stack([self.workpiece.center[0] + r * np.cos(a), self.workpiece.center[1] + r * np.sin(a)])
+        pts = np.column_stack([xy, self.workpiece.surface_z(xy)])
+        return pts, self.workpiece.normal(xy)
+
+    def force_target(self, xy: np.ndarray) -> np.ndarray:
+        """F*(x) (N) at surface points above ``xy`` (..., 2): hidden from policies, used by teachers and metrics."""
+        return force_target(self.workpiece, xy)
+
+    # -- Task API --------------------------------------------------------------------------------------------
+    def public_spaces(self) -> dict[str, spaces.Box]:
+        box = spaces.Box(-np.inf, np.inf, shape=(N_WAYPOINTS, 3), dtype=np.float64)
+        return {"path_points": box, "path_normals": box}
+
+    def privileged_spaces(self) -> dict[str, spaces.Box]:
+        one = spaces.Box(-np.inf, np.inf, shape=(1,), dtype=np.float64)
+        return {"priv_force_target": one, "priv_contact_force": one, "priv_path_angle": one}
+
+    def reset(self, model, data, rng, options):
+        angle = options.get("path_angle")
+        self.path_angle = float(rng.uniform(0.0, 360.0) if angle is None else angle) % 360.0
+        self._points, self._normals = self.path(self.path_angle)
+        seg = np.diff(self._points, axis=0)
+        self._seg = seg
+        self._seg_len = np.linalg.norm(seg, axis=1)
+        self._cum = np.r_[0.0, np.cumsum(self._seg_len)]
+        self.length = float(self._cum[-1])
+        self._progress = 0.0
+        self._contact_started = False
+        self._log: list[tuple[float, float, float, bool]] = []  # (F_n, F*, path error, in contact)
+        self._last = (0.0, float(self.force_target(self._points[0, :2])), 0.0, False)
+        start = self._points[0] + APPROACH_HEIGHT * self._normals[0]
+        return start, self.start_quat()
+
+    def start_quat(self) -> np.ndarray:
+        """Tool orientation at the path start: tool z into the surface, tool x along the path."""
+        return frame_quat(-self._normals[0], self._points[-1] - self._points[0])
+
+    def public_obs(self) -> dict[str, np.ndarray]:
+        return {"path_points": self._points.copy(), "path_normals": self._normals.copy()}
+
+    def privileged_obs(self, state: StepState) -> dict[str, np.ndarray]:
+        f_n, f_star, _, _ = self._last
+        return {
+            "priv_force_target": np.array([f_star]),
+            "priv_contact_force": np.array([f_n]),
+            "priv_path_angle": np.array([self.path_angle]),
+        }
+
+    def project(self, p: np.ndarray) -> tuple[float, float]:
+        """(arc length s (m) of the closest path point to ``p``, distance (m) of ``p`` from the path)."""
+        rel = p - self._points[:-1]
+        t = np.clip(np.einsum("ij,ij->i", rel, self._seg) / self._seg_len**2, 0.0, 1.0)
+        closest = self._points[:-1] + t[:, None] * self._seg
+        dist = np.linalg.norm(p - closest, axis=1)
+        i = int(np.argmin(dist))
+        return float(self._cum[i] + t[i] * self._seg_len[i]), float(dist[i])
+
+    def true_contact(self, data: mujoco.MjData) -> tuple[bool, np.ndarray, np.ndarray]:
+        """(in contact, net contact force on the tool (N, world), contact centroid (m)) from the simulator."""
+        raw = data.sensordata[self._contact_adr : self._contact_adr + 7]
+        return bool(raw[0] > 0), -raw[1:4], raw[4:7]
+
+    def step(self, state: StepState) -> tuple[float, bool, dict[str, Any]]:
+        in_contact, force, centroid = self.true_contact(state.data)
+        point = centroid if in_contact else state.tcp_pos
+        s, err = self.project(point)
+        normal = self.workpiece.normal(point[:2])
+        f_n = float(force @ normal) if in_contact else 0.0
+        f_star = float(self.force_target(point[:2]))
+        gained = 0.0
+        if in_contact:
+            self._contact_started = True
+            new = max(self._progress, s / self.length)
+            gained, self._progress = new - self._progress, new
+        if self._contact_started:
+            self._log.append((f_n, f_star, err, in_contact))
+        self._last = (f_n, f_star, err, in_contact)
+        reward = 20.0 * gained - 0.1 * min(err / 0.01, 1.0)
+        if in_contact:
+            reward += 0.1 * (1.0 - min(abs(f_n - f_star) / 3.0, 1.0))
+        terminated = self._progress >= 0.98
+        info = {
+            "is_success": bool(terminated and self._in_band() >= 0.8),
+            "contact_force_true": f_n,
+            "force_target": f_star,
+            "in_contact": in_contact,
+            "progress": self._progress,
+        }
+        return reward, terminated, info
+
+    def _in_band(self) -> float:
+        if not self._log:
+            return 0.0
+        log = np.asarray(self._log)
+        return float(np.mean(np.abs(log[:, 0] - log[:, 1]) <= FORCE_BAND))
+
+    def episode_metrics(self) -> dict[str, Any]:
+        if not self._log:
+            return {"force_in_band": 0.0, "force_rmse": float("nan"), "path_error": float("nan"),
+                    "progress": 0.0, "contact_fraction": 0.0, "mean_force": 0.0, "is_success": False}
+        log = np.asarray(self._log)
+        in_band = self._in_band()
+        return {
+            "force_in_band": in_band,
+            "force_rmse": float(np.sqrt(np.mean((log[:, 0] - log[:, 1]) ** 2))),
+            "path_error": float(np.mean(log[:, 2])),
+            "progress": self._progress,
+            "contact_fraction": float(np.mean(log[:, 3])),
+            "mean_force": float(np.mean(log[log[:, 3] > 0, 0])) if np.any(log[:, 3] > 0) else 0.0,
+            "is_success": bool(self._progress >= 0.95 and in_band >= 0.8),
+        }
