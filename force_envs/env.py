@@ -160,8 +160,16 @@ class ForceEnv(gym.Env):
     def _place_robot(self, pos: np.ndarray, quat: np.ndarray) -> None:
         m, d = self.model, self.data
         if self._is_jaco:
-            d.qpos[self._qadr] = JACO_HOME
-            residual = solve_site_ik(m, d, TCP_SITE, pos, quat, self._dofs)
+            # Seeds: the home pose with the last joint turned by 0, +-90 and 180 degrees (a tool yaw near 180 degrees
+            # is where a local IK stalls), then perturbations of them. The IK is local; restarts are cheap.
+            residual = np.inf
+            for k in range(16):
+                seed = np.asarray(JACO_HOME, dtype=float).copy()
+                seed[5] += (0.0, np.pi, np.pi / 2, -np.pi / 2)[k % 4]
+                d.qpos[self._qadr] = seed + 0.15 * (k // 4) * np.sin(np.arange(1, 7) * (k + 1.3))
+                residual = solve_site_ik(m, d, TCP_SITE, pos, quat, self._dofs)
+                if residual <= 1e-4:
+                    break
             if residual > 1e-3:
                 raise RuntimeError(f"the Jaco cannot reach the task start pose {pos} (IK residual {residual:.4f})")
         else:

@@ -43,6 +43,8 @@ class ModeLimits:
     stiffness_rot: float = 40.0
     k_pos_range: tuple[float, float] = (50.0, 5000.0)
     k_rot_range: tuple[float, float] = (2.0, 150.0)
+    max_stiffness_pos: float = 50000.0  # impedance mode: up to a stiff position servo
+    max_stiffness_rot: float = 300.0
     max_force: float = 60.0
     max_torque: float = 6.0
     workspace_low: tuple[float, float, float] = (0.05, -0.45, 0.0)
@@ -171,7 +173,7 @@ class Impedance(ActionMode):
 
     def _make_space(self) -> spaces.Box:
         lim = self.limits
-        kp, kr = lim.k_pos_range[1], lim.k_rot_range[1]
+        kp, kr = lim.max_stiffness_pos, lim.max_stiffness_rot
         f, t = lim.max_force, lim.max_torque
         low = np.r_[self._low, -np.ones(4), np.zeros(3), -np.ones(4), np.zeros(3), 0.0, [-f] * 3, [-t] * 3]
         high = np.r_[self._high, np.ones(4), [kp] * 3, np.ones(4), [kr] * 3, 2.0, [f] * 3, [t] * 3]

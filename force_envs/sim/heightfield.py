@@ -1,8 +1,13 @@
 """Curved workpieces as MuJoCo height fields built from an analytic height function.
 
 The analytic function stays the source of truth for normals, curvature and paths; the height field (a grid of
-``n x n`` samples, convex prisms in MuJoCo's collider) is what the physics touches. With the default 161 samples
-over 0.4 m (2.5 mm spacing) the two differ by well under 0.1 mm on the smooth surfaces used here.
+``n x n`` samples, convex prisms in MuJoCo's collider) is what the physics touches.
+
+Grid spacing matters more than it seems: a 12 mm pad sphere on a 2.5 mm grid (161 samples over 0.4 m) touches
+~50 prisms at once and the pad chatters (measured: 10 N push, std 7 N, 3 % of steps out of contact); on a 10 mm
+grid (the default 41 samples) it touches 2-5, a static 10 N push reads 10.00 +- 0.00 N and sliding at 2.4 cm/s
+9.65 +- 0.32 N. The facets then deviate from the analytic surface by about L^2 kappa / 8 = 0.13 mm on the
+Polish workpiece, i.e. ~0.6 N on the 5000 N/m pad.
 """
 
 from __future__ import annotations
@@ -30,7 +35,7 @@ class Workpiece:
     size: float
     base_height: float
     height: HeightFn
-    samples: int = 161
+    samples: int = 41
 
     def local(self, xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         xy = np.asarray(xy, dtype=float)

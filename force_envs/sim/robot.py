@@ -130,15 +130,18 @@ def add_jaco(spec: mujoco.MjSpec, params: JointParams, base_pos: tuple[float, fl
     return RobotInfo("jaco", JACO_JOINTS, JACO_CONTINUOUS, JACO_TORQUE_LIMITS)
 
 
-def add_floating(spec: mujoco.MjSpec, mass: float = 0.5) -> RobotInfo:
-    """Add a free-floating flange body (mass ``mass`` kg, gravity-compensated) driven by the same site actuators.
+def add_floating(spec: mujoco.MjSpec, mass: float = 1.5, inertia: float = 0.01) -> RobotInfo:
+    """Add a free-floating flange body (``mass`` kg, ``inertia`` kg m^2 about each axis, gravity-compensated)
+    driven by the same site actuators.
+
+    The defaults are of the order of the Jaco's apparent mass and inertia at the tool. A much lighter flange
+    (0.5 kg, 3e-4 kg m^2) rocks on a compliant pad under hand guidance: measured 15 % of steps out of contact.
 
     Its frame, like the Jaco's flange, points -z at the tool. The body starts at the world origin; the env places
     it at the task's start pose through the free joint's qpos.
     """
     flange = spec.worldbody.add_body(name=FLANGE, gravcomp=1.0)
     flange.add_freejoint(name="floating/free")
-    inertia = 0.4 * mass * 0.04**2
     flange.mass = mass
     flange.inertia = (inertia, inertia, inertia)
     flange.explicitinertial = True

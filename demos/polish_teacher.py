@@ -1,0 +1,139 @@
+"""The scripted polishing teacher of seed 000 sec. 4.1.1: kinesthetic teaching, then replay and record.
+
+Phase 1, teaching (``control="kinesthetic"``): a person guides the polishing head along the path by hand
+(:mod:`demos.person`: a spring-damper toward the point they mean to reach, moving at a person's uneven speed with a
+little lateral wander) while pushing along the surface normal with the force they know the surface needs, F*(x)
+times their force level of the day. They regulate that push on what they feel with a PI law, the force-unit analogue
+of seed 000 eq. 11c (the paper's robot turns the force error into a normal velocity through K_p^D, K_i^D; our
+compliant robot is driven by the hand wrench directly, so the PI acts on the push). The teacher may read
+privileged state (where the path is, F*) as a person sees the workpiece; it feels force only through the sensor.
+
+Phase 2, replay (``control="impedance"``): "the robot replays previous movement trajectory without human guidance"
+with a stiff position servo (:data:`REPLAY_STIFFNESS`) and the recorder logs position, velocity and the sensed
+normal force at 125 Hz (seed 000 Fig. 8b). The replay episode is the demonstration.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import gymnasium as gym
+import numpy as np
+
+from demos.person import HandParams, Variability, hand_wrench, smooth_noise, speed_profile
+from force_envs.control.action_modes import Impedance
+from force_envs.control.command import ImpedanceCommand
+from force_envs.tasks.polish import frame_quat
+
+#: Teaching and replay rate (Hz): seed 000 records at 125 Hz.
+RATE_HZ = 125.0
+#: Stiffness (N/m, N m/rad) of the replay servo: stiff, like the UR's position control in the paper.
+REPLAY_STIFFNESS = 50000.0
+REPLAY_ROT_STIFFNESS = 60.0
+CONTACT_THRESHOLD = 0.5  # N, what the person feels as "touching"
+
+
+@dataclass(frozen=True)
+class PolishTeacherParams:
+    """Nominal behaviour of the polishing worker. Speeds m/s, gains per N of force error."""
+
+    speed: float = 0.03
+    approach_speed: float = 0.015
+    force_kp: float = 0.3  # extra push per N of error
+    force_ki: float = 2.0  # per N s
+    hand: HandParams = HandParams()
+    variability: Variability = Variability()
+
+
+@dataclass
+class Teaching:
+    """What phase 1 produced: the TCP trajectory (positions m, quaternions) at ``RATE_HZ``, and its success."""
+
+    pos: np.ndarray
+    quat: np.ndarray
+    reached_end: bool
+
+
+def teach(env: gym.Env, rng: np.random.Generator, params: PolishTeacherParams, seed: int, path_angle: float) -> Teaching:
+    """Phase 1 on a ``control="kinesthetic"`` Polish env: guide the head along the path by hand."""
+    obs, _ = env.reset(seed=seed, options={"path_angle": path_angle})
+    task = env.unwrapped.task
+    dt = env.unwrapped.dt
+    var = params.variability
+    pts, normals = task.path(path_angle, n=400)
+    seg = np.linalg.norm(np.diff(pts, axis=0), axis=1)
+    arc = np.r_[0.0, np.cumsum(seg)]
+    speed = params.speed * max(0.5, 1.0 + rng.normal(0.0, var.speed))
+    level = 1.0 + rng.normal(0.0, var.force_level)
+    max_steps = int(env.unwrapped.max_episode_seconds / dt)
+    profile = speed_profile(rng, max_steps, dt, var)
+    wander = smooth_noise(rng, max_steps, dt, var.path_noise, 0.8)
+    push_noise = smooth_noise(rng, max_steps, dt, var.force_noise, 0.3)
+    direction = pts[-1] - pts[0]
+
+    s, integral, touching = 0.0, 0.0, False
+    approach = pts[0] + (obs["tcp_pos"] - pts[0])  # start above the path start
+    traj_pos, traj_quat = [obs["tcp_pos"].copy()], [obs["tcp_quat"].copy()]
+    reached = False
+    for k in range(max_steps):
+        i = min(int(np.searchsorted(arc, s)), len(arc) - 1)
+        normal = normals[i]
+        lateral = np.cross(normal, direction / np.linalg.norm(direction))
+        f_n = -obs["wrench"][2]
+        touching = touching or f_n > CONTACT_THRESHOLD
+        if touching:
+            tangent = (pts[min(i + 1, len(pts) - 1)] - pts[max(i - 1, 0)])
+            tangent /= np.linalg.norm(tangent)
+            goal_vel = speed * profile[k] * tangent
+            s = min(s + speed * profile[k] * dt, arc[-1])
+            goal = pts[i] + wander[k] * lateral
+            f_goal = level * float(task.force_target(goal[:2])) + push_noise[k]
+            err = f_goal - f_n
+            integral = float(np.clip(integral + err * dt, -5.0, 5.0))
+            push_mag = f_goal + params.force_kp * err + params.force_ki * integral
+        else:
+            approach = approach - params.approach_speed * dt * normal
+            goal, goal_vel, push_mag = approach, -params.approach_speed * normal, 0.0
+        goal_quat = frame_quat(-normal, direction)
+        # The person's arm spring acts in the tangent plane; along the normal they push.
+        p, v = obs["tcp_pos"], obs["tcp_linvel"]
+        w = hand_wrench(params.hand, p, v, obs["tcp_quat"], obs["tcp_angvel"], goal, goal_vel, goal_quat, np.zeros(3))
+        if touching:
+            w[:3] -= np.dot(w[:3], normal) * normal
+            w[:3] += -push_mag * normal - params.hand.damping * np.dot(v, normal) * normal
+        obs, _, terminated, truncated, info = env.step(w.astype(np.float32))
+        traj_pos.append(obs["tcp_pos"].copy())
+        traj_quat.append(obs["tcp_quat"].copy())
+        if terminated or truncated:
+            reached = bool(info.get("progress", 0.0) >= 0.98)
+            break
+    return Teaching(np.asarray(traj_pos), np.asarray(traj_quat), reached)
+
+
+def replay_actions(teaching: Teaching, hold_steps: int = 190, overrun: float = 0.004) -> np.ndarray:
+    """Phase 2 actions (T + hold_steps, 24) for a ``control="impedance"`` env: a stiff servo along the taught
+    trajectory, then ``overrun`` (m) further along its last direction and a hold (1.5 s at 125 Hz): the person's
+    stroke ends a little past the path end, which the replay's contact point lags by about a millimetre."""
+    actions = [
+        Impedance.pack(
+            ImpedanceCommand(
+                pos=p, quat=q, stiffness_pos=np.full(3, REPLAY_STIFFNESS),
+                stiffness_rot=np.full(3, REPLAY_ROT_STIFFNESS), damping_ratio=1.0,
+            )
+        )
+        for p, q in zip(teaching.pos[1:], teaching.quat[1:], strict=True)
+    ]
+    direction = teaching.pos[-1] - teaching.pos[-30]
+    direction -= np.dot(direction, _tool_z(teaching.quat[-1])) * _tool_z(teaching.quat[-1])
+    end = Impedance.pack(
+        ImpedanceCommand(
+            pos=teaching.pos[-1] + overrun * direction / max(np.linalg.norm(direction), 1e-9), quat=teaching.quat[-1],
+            stiffness_pos=np.full(3, REPLAY_STIFFNESS), stiffness_rot=np.full(3, REPLAY_ROT_STIFFNESS),
+        )
+    )
+    return np.asarray(actions + [end] * hold_steps, dtype=np.float32)
+
+
+def _tool_z(quat: np.ndarray) -> np.ndarray:
+    w, x, y, z = quat
+    return np.array([2 * (x * z + w * y), 2 * (y * z - w * x), 1 - 2 * (x * x + y * y)])
