@@ -15,6 +15,7 @@ normal force at 125 Hz (seed 000 Fig. 8b). The replay episode is the demonstrati
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import gymnasium as gym
@@ -23,7 +24,7 @@ import numpy as np
 from demos.person import HandParams, Variability, hand_wrench, smooth_noise, speed_profile
 from force_envs.control.action_modes import Impedance
 from force_envs.control.command import ImpedanceCommand
-from force_envs.tasks.polish import frame_quat
+from force_envs.tasks.polish import sensed_normal_force, tool_quat
 
 #: Teaching and replay rate (Hz): seed 000 records at 125 Hz.
 RATE_HZ = 125.0
@@ -79,7 +80,7 @@ def teach(env: gym.Env, rng: np.random.Generator, params: PolishTeacherParams, s
         i = min(int(np.searchsorted(arc, s)), len(arc) - 1)
         normal = normals[i]
         lateral = np.cross(normal, direction / np.linalg.norm(direction))
-        f_n = -obs["wrench"][2]
+        f_n = sensed_normal_force(obs["wrench_world"], normal)
         touching = touching or f_n > CONTACT_THRESHOLD
         if touching:
             tangent = (pts[min(i + 1, len(pts) - 1)] - pts[max(i - 1, 0)])
@@ -94,7 +95,7 @@ def teach(env: gym.Env, rng: np.random.Generator, params: PolishTeacherParams, s
         else:
             approach = approach - params.approach_speed * dt * normal
             goal, goal_vel, push_mag = approach, -params.approach_speed * normal, 0.0
-        goal_quat = frame_quat(-normal, direction)
+        goal_quat = tool_quat(normal)
         # The person's arm spring acts in the tangent plane; along the normal they push.
         p, v = obs["tcp_pos"], obs["tcp_linvel"]
         w = hand_wrench(params.hand, p, v, obs["tcp_quat"], obs["tcp_angvel"], goal, goal_vel, goal_quat, np.zeros(3))
@@ -137,3 +138,31 @@ def replay_actions(teaching: Teaching, hold_steps: int = 190, overrun: float = 0
 def _tool_z(quat: np.ndarray) -> np.ndarray:
     w, x, y, z = quat
     return np.array([2 * (x * z + w * y), 2 * (y * z - w * x), 1 - 2 * (x * x + y * y)])
+
+
+def record_polish_demos(
+    robot: str, path_angles: list[float], demos_per_path: int, seed: int, params: PolishTeacherParams | None = None
+) -> tuple[Callable[[gym.Env], None], gym.Env, list[bool]]:
+    """(episode runner for :func:`demos.recorder.write_dataset`, the replay env it records, per-demo success).
+
+    Demo j of path a uses env seed ``seed + 1000 * a_index + j`` and the teacher's variability from the same seed.
+    """
+    params = params or PolishTeacherParams()
+    kin = gym.make("force_envs/Polish-v0", robot=robot, control="kinesthetic", control_hz=RATE_HZ)
+    rep = gym.make("force_envs/Polish-v0", robot=robot, control="impedance", control_hz=RATE_HZ)
+    successes: list[bool] = []
+
+    def run(recording_env: gym.Env) -> None:
+        for ai, angle in enumerate(path_angles):
+            for j in range(demos_per_path):
+                s = seed + 1000 * ai + j
+                taught = teach(kin, np.random.default_rng(s), params, seed=s, path_angle=angle)
+                recording_env.reset(seed=s, options={"path_angle": angle})
+                info: dict = {}
+                for action in replay_actions(taught):
+                    _, _, terminated, truncated, info = recording_env.step(action)
+                    if terminated or truncated:
+                        break
+                successes.append(bool(info.get("is_success", False)))
+
+    return run, rep, successes

@@ -98,6 +98,23 @@ def frame_quat(z_axis: np.ndarray, x_hint: np.ndarray) -> np.ndarray:
     return q
 
 
+def tool_quat(normal: np.ndarray) -> np.ndarray:
+    """The polishing head's orientation: pointing straight down, tool x along the base x axis, whatever ``normal``.
+
+    The hemispherical felt touches the surface along its normal at any tilt up to the workpiece's 25 degrees, so
+    the head need not follow the normal; and the Jaco cannot tilt it toward the base near the workpiece centre
+    (inverse kinematics fails for paths at 140-210 degrees with the tool z along -normal). ``normal`` is accepted so
+    callers state what they are placing the tool on; the sensed normal force is ``wrench_world[:3] @ normal``.
+    """
+    del normal
+    return frame_quat(np.array([0.0, 0.0, -1.0]), np.array([1.0, 0.0, 0.0]))
+
+
+def sensed_normal_force(wrench_world: np.ndarray, normal: np.ndarray) -> float:
+    """Pressing force (N) along the outward surface ``normal`` from the compensated base-frame wrench (6,)."""
+    return float(np.dot(wrench_world[:3], normal))
+
+
 class PolishTask(Task):
     """See the module docstring. Keywords: ``workpiece`` (a :class:`Workpiece`, default the seed-000-like one)."""
 
@@ -157,8 +174,8 @@ class PolishTask(Task):
         return start, self.start_quat()
 
     def start_quat(self) -> np.ndarray:
-        """Tool orientation at the path start: tool z into the surface, tool x along the path."""
-        return frame_quat(-self._normals[0], self._points[-1] - self._points[0])
+        """Tool orientation at the path start: :func:`tool_quat` at the first waypoint."""
+        return tool_quat(self._normals[0])
 
     def public_obs(self) -> dict[str, np.ndarray]:
         return {"path_points": self._points.copy(), "path_normals": self._normals.copy()}

@@ -1,0 +1,179 @@
+"""Recording teacher demonstrations to Minari datasets, atomically, with only what a robot logs.
+
+:class:`RobotLogWrapper` sits between the teacher and Minari's ``DataCollector``. Observations are the env's
+(privileged keys are refused: record with ``privileged=False``); the step ``info`` is replaced by a fixed set of
+robot-side fields: ``is_success`` and the executed motion re-expressed in the RL action modes
+(``action_delta_pose`` (6,), ``action_variable_impedance`` (12,)) so a dataset can seed behaviour cloning and
+replay buffers of a ``delta_pose`` or ``variable_impedance`` agent. Ground-truth fields such as
+``contact_force_true`` never reach the file.
+
+:func:`write_dataset` builds the dataset in a temporary folder next to the destination and renames it into place,
+so an interrupted recording leaves no partial dataset behind.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import tempfile
+from collections.abc import Callable
+from contextlib import contextmanager
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+
+from force_envs.control.action_modes import DeltaPose, VariableImpedance
+
+
+class RobotLogWrapper(gym.Wrapper):
+    """Keeps observations, replaces ``info`` with robot-side fields (see module docstring)."""
+
+    def __init__(self, env: gym.Env) -> None:
+        super().__init__(env)
+        base = env.unwrapped
+        if getattr(base, "privileged", False):
+            raise ValueError("record demonstrations with privileged=False: datasets hold only what a robot logs")
+        self._delta = DeltaPose(base.dt, base.mode.limits)
+        self._vices = VariableImpedance(base.dt, base.mode.limits)
+
+    def _info(self, success: bool, delta: np.ndarray, vices: np.ndarray) -> dict:
+        return {
+            "is_success": bool(success),
+            "action_delta_pose": delta.astype(np.float32),
+            "action_variable_impedance": vices.astype(np.float32),
+        }
+
+    def reset(self, **kwargs):
+        obs, info = self.env.reset(**kwargs)
+        self._prev = (obs["tcp_pos"].copy(), obs["tcp_quat"].copy())
+        return obs, self._info(False, np.zeros(6), np.zeros(12))
+
+    def step(self, action):
+        obs, reward, terminated, truncated, info = self.env.step(action)
+        mode = self.env.unwrapped.mode
+        target = (getattr(mode, "target_pos", obs["tcp_pos"]), getattr(mode, "target_quat", obs["tcp_quat"]))
+        delta = self._delta.encode_delta(*self._prev, *target)
+        state = self.env.unwrapped.step_state
+        a = np.asarray(action, dtype=float)
+        k_pos, k_rot = (a[7:10], a[14:17]) if a.shape == (24,) else (np.full(3, 1500.0), np.full(3, 40.0))
+        vices = np.concatenate([delta, self._vices.normalise(k_pos, k_rot)])
+        self._prev = (state.tcp_pos.copy(), state.tcp_quat.copy())
+        return obs, reward, terminated, truncated, self._info(info.get("is_success", False), delta, vices)
+
+
+class EpisodeLog(gym.Wrapper):
+    """Accumulates the episodes run through it as Minari ``EpisodeBuffer``s (observations stacked per key).
+
+    Minari's own ``DataCollector`` needs jax; this does the same bookkeeping with numpy.
+    """
+
+    def __init__(self, env: gym.Env) -> None:
+        super().__init__(env)
+        self.episodes: list = []
+        self._cur: dict | None = None
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        self._flush()
+        obs, info = self.env.reset(seed=seed, options=options)
+        self._cur = {"seed": seed, "obs": [obs], "act": [], "rew": [], "term": [], "trunc": [], "info": [info]}
+        return obs, info
+
+    def step(self, action):
+        obs, reward, terminated, truncated, info = self.env.step(action)
+        cur = self._cur
+        cur["obs"].append(obs)
+        cur["act"].append(np.asarray(action, dtype=np.float32))
+        cur["rew"].append(float(reward))
+        cur["term"].append(bool(terminated))
+        cur["trunc"].append(bool(truncated))
+        cur["info"].append(info)
+        return obs, reward, terminated, truncated, info
+
+    def _flush(self) -> None:
+        from minari.data_collector.episode_buffer import EpisodeBuffer
+
+        cur, self._cur = self._cur, None
+        if cur is None or not cur["act"]:
+            return
+        stack = lambda items: {k: np.stack([it[k] for it in items]) for k in items[0]}  # noqa: E731
+        self.episodes.append(
+            EpisodeBuffer(
+                id=len(self.episodes), seed=cur["seed"], observations=stack(cur["obs"]),
+                actions=np.stack(cur["act"]), rewards=cur["rew"], terminations=cur["term"],
+                truncations=cur["trunc"], infos=stack(cur["info"]),
+            )
+        )
+
+    def buffers(self) -> list:
+        """All complete episodes recorded so far."""
+        self._flush()
+        return self.episodes
+
+
+@contextmanager
+def _datasets_root(root: Path):
+    old = os.environ.get("MINARI_DATASETS_PATH")
+    os.environ["MINARI_DATASETS_PATH"] = str(root)
+    try:
+        yield
+    finally:
+        if old is None:
+            os.environ.pop("MINARI_DATASETS_PATH", None)
+        else:
+            os.environ["MINARI_DATASETS_PATH"] = old
+
+
+def write_dataset(
+    env: gym.Env,
+    run_episodes: Callable[[gym.Env], None],
+    dataset_id: str,
+    root: str | os.PathLike[str],
+    description: str,
+    overwrite: bool = False,
+):
+    """Record what ``run_episodes(wrapped_env)`` does on ``env`` into Minari dataset ``dataset_id`` under ``root``.
+
+    Returns the loaded :class:`minari.MinariDataset`. ``root`` works like ``MINARI_DATASETS_PATH``.
+    """
+    import minari
+
+    root = Path(root)
+    root.mkdir(parents=True, exist_ok=True)
+    final = root / dataset_id
+    if final.exists() and not overwrite:
+        raise FileExistsError(f"dataset {dataset_id} already exists in {root}; pass overwrite=True to replace it")
+    log = EpisodeLog(RobotLogWrapper(env))
+    run_episodes(log)
+    buffers = log.buffers()
+    if not buffers:
+        raise ValueError("no complete episode was recorded")
+    tmp_root = Path(tempfile.mkdtemp(prefix=".recording-", dir=root))
+    try:
+        with _datasets_root(tmp_root):
+            minari.create_dataset_from_buffers(
+                dataset_id=dataset_id, buffer=buffers, env=env.spec, algorithm_name="scripted-human teacher",
+                author="force_envs", code_permalink="demos/", description=description,
+                action_space=env.action_space, observation_space=env.observation_space,
+            )
+        final.parent.mkdir(parents=True, exist_ok=True)
+        if final.exists():
+            shutil.rmtree(final)
+        os.replace(tmp_root / dataset_id, final)
+    finally:
+        shutil.rmtree(tmp_root, ignore_errors=True)
+    return load_dataset(dataset_id, root)
+
+
+def load_dataset(dataset_id: str, root: str | os.PathLike[str]):
+    """``minari.load_dataset`` with ``root`` as the datasets folder; a clear error if it is missing or broken."""
+    import minari
+
+    root = Path(root)
+    if not (root / dataset_id).is_dir():
+        raise FileNotFoundError(f"no dataset {dataset_id} under {root}; record it with scripts/record_demos.py")
+    with _datasets_root(root):
+        try:
+            return minari.load_dataset(dataset_id)
+        except Exception as exc:  # minari raises several types for corrupt folders
+            raise ValueError(f"dataset {dataset_id} under {root} is unreadable: {exc}") from exc
