@@ -42,7 +42,9 @@ from force_envs.sim.scene import build_scene, compile_scene
 from force_envs.sim.tool import FLANGE_TO_TOOL_QUAT, TCP_SITE
 from force_envs.task import StepState, Task
 
-_BADQACC = int(mujoco.mjtWarning.mjWARN_BADQACC)
+#: MuJoCo resets the simulation silently when one of these fires (DESIGN.md); we end the episode with a flag.
+_DIVERGENCE = [int(w) for w in (mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_BADQVEL,
+                                mujoco.mjtWarning.mjWARN_BADQPOS)]
 
 
 def _box(shape: tuple[int, ...]) -> spaces.Box:
@@ -152,7 +154,7 @@ class ForceEnv(gym.Env):
         mujoco.mj_forward(m, d)
         self.sensor.reset(d, self.np_random)
         self._steps = 0
-        self._warnings = d.warning[_BADQACC].number
+        self._warnings = self._divergence_count()
         self._energy = 0.0
         self._state = self._step_state()
         return self._observation(), {"is_success": False, "physics_diverged": False}
@@ -201,7 +203,7 @@ class ForceEnv(gym.Env):
             self.controller.apply_hand_wrench(d, a)
         mujoco.mj_step(m, d, nstep=self.n_substeps)
         self._steps += 1
-        diverged = d.warning[_BADQACC].number > self._warnings
+        diverged = self._divergence_count() > self._warnings
         self.sensor.update(d, self.np_random)
         self._state = state = self._step_state()
         reward, terminated, info = self.task.step(state)
@@ -212,6 +214,9 @@ class ForceEnv(gym.Env):
         if terminated or truncated:
             info.update(self.task.episode_metrics())
         return self._observation(), float(reward), bool(terminated and not diverged), bool(truncated), info
+
+    def _divergence_count(self) -> int:
+        return sum(int(self.data.warning[w].number) for w in _DIVERGENCE)
 
     # ------------------------------------------------------------------------------------------------------------
     def _step_state(self) -> StepState:

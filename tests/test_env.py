@@ -1,0 +1,131 @@
+"""The base env on Polish: construction in every mode, API checks, determinism, sensing, bad input, divergence."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+import force_envs  # noqa: F401
+from force_envs.control.action_modes import Impedance
+from force_envs.control.command import ImpedanceCommand
+from force_envs.sim.heightfield import Workpiece
+
+MODES = ("delta_pose", "variable_impedance", "impedance", "kinesthetic")
+DOWN = np.array([0.0, 1.0, 0.0, 0.0])  # tool z = world -z
+
+
+def flat(u, v):
+    z = np.zeros_like(u)
+    return z + 0.02, z, z, z, z, z
+
+
+FLAT = Workpiece(center=(0.44, 0.0), size=0.4, base_height=0.02, height=flat)
+
+
+@pytest.mark.parametrize("robot", ["jaco", "floating"])
+@pytest.mark.parametrize("control", MODES)
+def test_make_every_mode(robot, control):
+    env = gym.make("force_envs/Polish-v0", robot=robot, control=control)
+    obs, info = env.reset(seed=0)
+    assert env.observation_space.contains(obs)
+    assert info == {"is_success": False, "physics_diverged": False}
+    obs, reward, terminated, truncated, info = env.step(env.action_space.sample())
+    assert env.observation_space.contains(obs) and np.isfinite(reward)
+    assert {"is_success", "physics_diverged", "progress"} <= set(info)
+
+
+def test_gymnasium_check_env():
+    env = gym.make("force_envs/Polish-v0", robot="floating")
+    check_env(env.unwrapped, skip_render_check=True)
+
+
+def test_sb3_check_env():
+    sb3 = pytest.importorskip("stable_baselines3.common.env_checker")
+    sb3.check_env(gym.make("force_envs/Polish-v0", robot="floating").unwrapped, warn=True)
+
+
+def _rollout(seed: int, steps: int = 30, robot: str = "jaco"):
+    env = gym.make("force_envs/Polish-v0", robot=robot, ft_noise=force_envs.ft_sensor.FTNoise(
+        noise_std=(0.1,) * 6, bias_std=(0.2,) * 6, lowpass_hz=20.0), randomize_joints=True)
+    obs, _ = env.reset(seed=seed)
+    rng = np.random.default_rng(123)
+    out = [obs]
+    for _ in range(steps):
+        out.append(env.step(rng.uniform(-1, 1, 6).astype(np.float32))[0])
+    return out
+
+
+def test_same_seed_same_observations():
+    a, b = _rollout(7), _rollout(7)
+    for oa, ob in zip(a, b, strict=True):
+        for key in oa:
+            np.testing.assert_array_equal(oa[key], ob[key], err_msg=key)
+    c = _rollout(8)
+    assert not np.array_equal(a[-1]["wrench_raw"], c[-1]["wrench_raw"])
+
+
+@pytest.mark.parametrize("robot", ["jaco", "floating"])
+def test_static_push_reads_10N_and_zero_in_free_space(robot):
+    """Seed 001 sec. 3.2's scale experiment: a -10 N feed-forward push on a flat surface reads 10 N +- 0.3 N."""
+    env = gym.make("force_envs/Polish-v0", robot=robot, control="impedance", control_hz=125, workpiece=FLAT)
+    obs, _ = env.reset(seed=0, options={"path_angle": 0.0})
+    start = obs["tcp_pos"].copy()
+    hold = Impedance.pack(ImpedanceCommand(pos=start, quat=DOWN, stiffness_pos=[1000, 1000, 1000]))
+    for _ in range(125):
+        obs = env.step(hold)[0]
+    assert np.all(np.abs(obs["wrench"]) < 0.05), obs["wrench"]
+    push = Impedance.pack(ImpedanceCommand(
+        pos=start, quat=DOWN, stiffness_pos=[1000, 1000, 0.0], wrench=[0, 0, -10.0, 0, 0, 0]))
+    readings = []
+    for _ in range(500):
+        obs = env.step(push)[0]
+        readings.append(obs["wrench_world"][2])
+    assert abs(np.mean(readings[-125:]) - 10.0) < 0.3
+    assert np.std(readings[-125:]) < 0.3
+
+
+def test_bad_actions_raise():
+    env = gym.make("force_envs/Polish-v0", robot="floating")
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="shape"):
+        env.step(np.zeros(5, dtype=np.float32))
+    with pytest.raises(ValueError, match="finite"):
+        env.step(np.array([np.nan, 0, 0, 0, 0, 0], dtype=np.float32))
+    with pytest.raises(ValueError, match="finite"):
+        env.step(np.array([np.inf, 0, 0, 0, 0, 0], dtype=np.float32))
+    with pytest.raises(ValueError, match="control"):
+        gym.make("force_envs/Polish-v0", control="teleport")
+
+
+def test_divergence_truncates_with_flag():
+    env = gym.make("force_envs/Polish-v0", robot="floating")
+    env.reset(seed=0)
+    env.unwrapped.data.qvel[:] = 1e15
+    _, reward, terminated, truncated, info = env.step(np.zeros(6, dtype=np.float32))
+    assert info["physics_diverged"] and truncated and not terminated and reward == 0.0
+
+
+def test_hidden_state_only_when_privileged():
+    env = gym.make("force_envs/Polish-v0", robot="floating")
+    obs, _ = env.reset(seed=0)
+    assert not [k for k in obs if k.startswith("priv_")]
+    env = gym.make("force_envs/Polish-v0", robot="floating", privileged=True)
+    obs, _ = env.reset(seed=0)
+    assert {"priv_force_target", "priv_contact_force", "priv_path_angle"} <= set(obs)
+
+
+def test_path_angle_option_and_path_in_observation():
+    env = gym.make("force_envs/Polish-v0", robot="floating")
+    obs, _ = env.reset(seed=0, options={"path_angle": 90.0})
+    d = obs["path_points"][-1] - obs["path_points"][0]
+    assert abs(d[0]) < 1e-9 and d[1] > 0.15
+    np.testing.assert_allclose(np.linalg.norm(obs["path_normals"], axis=1), 1.0)
+
+
+def test_render_rgb_array():
+    env = gym.make("force_envs/Polish-v0", robot="floating", render_mode="rgb_array", width=64, height=48)
+    env.reset(seed=0)
+    frame = env.render()
+    assert frame.shape == (48, 64, 3) and frame.dtype == np.uint8 and frame.std() > 0
