@@ -29,7 +29,7 @@ from force_envs.tasks.polish import sensed_normal_force, tool_quat
 #: Teaching and replay rate (Hz): seed 000 records at 125 Hz.
 RATE_HZ = 125.0
 #: Stiffness (N/m, N m/rad) of the replay servo: stiff, like the UR's position control in the paper.
-REPLAY_STIFFNESS = 50000.0
+REPLAY_STIFFNESS = 200000.0
 REPLAY_ROT_STIFFNESS = 60.0
 CONTACT_THRESHOLD = 0.5  # N, what the person feels as "touching"
 
@@ -39,7 +39,9 @@ class PolishTeacherParams:
     """Nominal behaviour of the polishing worker. Speeds m/s, gains per N of force error."""
 
     speed: float = 0.03
-    approach_speed: float = 0.015
+    approach_speed: float = 0.02
+    settle_time: float = 0.4  # s: a person presses for a moment before sliding off
+    ramp_time: float = 0.3  # s: and builds up the push over this time
     force_kp: float = 0.3  # extra push per N of error
     force_ki: float = 2.0  # per N s
     hand: HandParams = HandParams()
@@ -72,7 +74,9 @@ def teach(env: gym.Env, rng: np.random.Generator, params: PolishTeacherParams, s
     push_noise = smooth_noise(rng, max_steps, dt, var.force_noise, 0.3)
     direction = pts[-1] - pts[0]
 
-    s, integral, touching = 0.0, 0.0, False
+    # The pad is a sphere: to touch the surface at p the TCP (the sphere's lowest point) sits at p + r (n - z).
+    radius = task.pad_radius
+    s, integral, touching, t_touch = 0.0, 0.0, False, 0.0
     approach = pts[0] + (obs["tcp_pos"] - pts[0])  # start above the path start
     traj_pos, traj_quat = [obs["tcp_pos"].copy()], [obs["tcp_quat"].copy()]
     reached = False
@@ -81,14 +85,19 @@ def teach(env: gym.Env, rng: np.random.Generator, params: PolishTeacherParams, s
         normal = normals[i]
         lateral = np.cross(normal, direction / np.linalg.norm(direction))
         f_n = sensed_normal_force(obs["wrench_world"], normal)
-        touching = touching or f_n > CONTACT_THRESHOLD
+        if not touching and f_n > CONTACT_THRESHOLD:
+            touching, t_touch = True, k * dt
         if touching:
+            since = k * dt - t_touch
             tangent = (pts[min(i + 1, len(pts) - 1)] - pts[max(i - 1, 0)])
             tangent /= np.linalg.norm(tangent)
-            goal_vel = speed * profile[k] * tangent
-            s = min(s + speed * profile[k] * dt, arc[-1])
-            goal = pts[i] + wander[k] * lateral
-            f_goal = level * float(task.force_target(goal[:2])) + push_noise[k]
+            moving = since > params.settle_time
+            goal_vel = speed * profile[k] * tangent * moving
+            s = min(s + speed * profile[k] * dt * moving, arc[-1])
+            goal = pts[i] + wander[k] * lateral + radius * (normal - _Z)
+            ramp = min(1.0, since / params.ramp_time)
+            # The force the person means at the point the pad is touching now (they see the tool).
+            f_goal = ramp * (level * float(task.force_target(obs["tcp_pos"][:2])) + push_noise[k])
             err = f_goal - f_n
             integral = float(np.clip(integral + err * dt, -5.0, 5.0))
             push_mag = f_goal + params.force_kp * err + params.force_ki * integral
@@ -133,6 +142,9 @@ def replay_actions(teaching: Teaching, hold_steps: int = 190, overrun: float = 0
         )
     )
     return np.asarray(actions + [end] * hold_steps, dtype=np.float32)
+
+
+_Z = np.array([0.0, 0.0, 1.0])
 
 
 def _tool_z(quat: np.ndarray) -> np.ndarray:

@@ -105,7 +105,7 @@ class ForceEnv(gym.Env):
 
         self.mode = make_mode(control, self.dt, task.limits)
         self.action_space = self.mode.space
-        self.controller = ImpedanceController(self.model)
+        self.controller = ImpedanceController(self.model, self.dt)
         self.sensor = FTSensor(self.model, self.data, ft_noise or FTNoise(), self.dt)
         self.max_episode_seconds = max_episode_seconds or task.max_episode_seconds
         self._max_steps = int(round(self.max_episode_seconds / self.dt))

@@ -43,7 +43,7 @@ class ModeLimits:
     stiffness_rot: float = 40.0
     k_pos_range: tuple[float, float] = (50.0, 5000.0)
     k_rot_range: tuple[float, float] = (2.0, 150.0)
-    max_stiffness_pos: float = 50000.0  # impedance mode: up to a stiff position servo
+    max_stiffness_pos: float = 200000.0  # impedance mode: up to a stiff position servo
     max_stiffness_rot: float = 300.0
     max_force: float = 60.0
     max_torque: float = 6.0

@@ -16,8 +16,12 @@ Actuators added by :func:`add_impedance_actuators` (DESIGN.md, "native Cartesian
 * ``hand{0..5}``: motors applying a person's hand wrench at the flange, above the F/T sensor, along the world axes
   (kinesthetic teaching as in seeds 003-004: the sensor measures only tool-environment interaction).
 
-Gains are rewritten in ``actuator_gainprm`` / ``actuator_biasprm`` once per control step. Damping is
-kv = 2 zeta sqrt(max(k, k_floor) m_eff) per axis, with m_eff the apparent mass (or inertia) of the arm at the TCP
+Gains are rewritten in ``actuator_gainprm`` / ``actuator_biasprm`` once per control step. MuJoCo's position servo
+damps the absolute velocity (-kv v); the controller adds kv v_d along the stiffness axes to the feed-forward motors,
+with v_d the target's velocity over the last control step, so the law is the impedance D (v_d - v) of
+:class:`ImpedanceCommand`. Without it a stiff servo lags a moving target: replaying a taught polishing stroke at
+200 kN/m pressed 0.7 N harder than the teaching (the normal velocity on the slopes is ~6 mm/s, kv ~1200 N s/m).
+Damping is kv = 2 zeta sqrt(max(k, k_floor) m_eff) per axis, with m_eff the apparent mass (or inertia) of the arm at the TCP
 along that axis, from the operational-space inertia (J M^-1 J^T)^-1 at the current configuration. The floor k_floor
 keeps a compliant (k = 0) arm damped, which kinesthetic mode needs to be stable.
 """
@@ -88,8 +92,11 @@ def quat_to_mat(q: np.ndarray) -> np.ndarray:
 class ImpedanceController:
     """Writes an :class:`ImpedanceCommand` (or a hand wrench) into a model built with the impedance actuators."""
 
-    def __init__(self, model: mujoco.MjModel) -> None:
+    def __init__(self, model: mujoco.MjModel, dt: float) -> None:
+        """``dt``: the control period (s), over which target velocities are taken."""
         self.model = model
+        self.dt = dt
+        self._prev_target: np.ndarray | None = None
         aid = lambda name: model.actuator(name).id  # noqa: E731
         self._pos = np.array([aid(f"imp_pos{k}") for k in range(3)])
         self._rot = np.array([aid(f"imp_rot{k}") for k in range(3)])
@@ -123,6 +130,7 @@ class ImpedanceController:
     # -- commands --------------------------------------------------------------------------------------------
     def reset(self, data: mujoco.MjData, command: ImpedanceCommand) -> None:
         """Apply ``command`` with the set-point filter state already at its target (no start-up transient)."""
+        self._prev_target = None
         self.apply(data, command)
         v = quat_to_mat(command.stiffness_frame)
         data.act[self._pos_act] = v.T @ command.pos
@@ -154,7 +162,13 @@ class ImpedanceController:
         m.actuator_gainprm[self._rot, 0] = k_rot
         m.actuator_biasprm[self._rot, 1] = -k_rot
         m.actuator_biasprm[self._rot, 2] = -kv_rot
-        data.ctrl[self._ff_ctrl] = command.wrench
+        wrench = command.wrench
+        if self._prev_target is not None:
+            v_target = (command.pos - self._prev_target) / self.dt
+            wrench = wrench.copy()
+            wrench[:3] += v @ (kv_pos * (v.T @ v_target))
+        self._prev_target = command.pos.copy()
+        data.ctrl[self._ff_ctrl] = wrench
 
     def apply_hand_wrench(self, data: mujoco.MjData, wrench: np.ndarray) -> None:
         """Set the hand wrench (force N, torque N m; world axes) a person applies at the flange."""

@@ -99,7 +99,8 @@ _GEOM_TYPES = {
     "ellipsoid": mujoco.mjtGeom.mjGEOM_ELLIPSOID,
 }
 
-#: Seed 000 sec. 4.1: a polishing head (0.35 kg spindle housing) with a hemispherical felt pad on a 5000 N/m mount.
+#: Seed 000 sec. 4.1: a polishing head (0.35 kg spindle housing) with a hemispherical felt pad on a 2000 N/m mount
+#: (5000 N/m turns the 10 mm height-field facets into +-0.7 N of force ripple, see force_envs.sim.heightfield).
 POLISHING_HEAD = Tool(
     name="polishing_head",
     geoms=(
@@ -108,6 +109,8 @@ POLISHING_HEAD = Tool(
     ),
     tcp=(0.0, 0.0, 0.1),
     pad=CompliantPad(
+        stiffness=2000.0,
+        damping=20.0,
         offset=(0.0, 0.0, 0.076),
         geoms=(
             ToolGeom("cylinder", (0.012, 0.006), pos=(0, 0, 0.006), mass=0.03, collides=False),

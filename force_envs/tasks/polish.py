@@ -144,6 +144,11 @@ class PolishTask(Task):
         pts = np.column_stack([xy, self.workpiece.surface_z(xy)])
         return pts, self.workpiece.normal(xy)
 
+    @property
+    def pad_radius(self) -> float:
+        """Radius (m) of the polishing head's spherical felt (its last pad geom)."""
+        return float(self.tool.pad.geoms[-1].size[0])
+
     def force_target(self, xy: np.ndarray) -> np.ndarray:
         """F*(x) (N) at surface points above ``xy`` (..., 2): hidden from policies, used by teachers and metrics."""
         return force_target(self.workpiece, xy)
