@@ -216,7 +216,7 @@ class ForceEnv(gym.Env):
         return self._observation(), float(reward), bool(terminated and not diverged), bool(truncated), info
 
     def _divergence_count(self) -> int:
-        return sum(int(self.data.warning[w].number) for w in _DIVERGENCE)
+        return int(self.data.warning.number[_DIVERGENCE].sum())
 
     # ------------------------------------------------------------------------------------------------------------
     def _step_state(self) -> StepState:

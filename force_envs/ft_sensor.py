@@ -96,8 +96,10 @@ class FTSensor:
     def _compensate(self, data: mujoco.MjData) -> None:
         rot = data.site_xmat[self._site].reshape(3, 3)
         self.raw = self._state.copy()
-        lever = rot @ self.com_sensor
-        f_world = -rot @ self._state[:3] - self._weight
-        t_world = -rot @ self._state[3:] - np.cross(lever, self._weight)
-        self.world = np.concatenate([f_world, t_world])
-        self.sensor = np.concatenate([rot.T @ f_world, rot.T @ t_world])
+        lx, ly, lz = rot @ self.com_sensor
+        wx, wy, wz = self._weight
+        world = np.empty(6)
+        world[:3] = -rot @ self._state[:3] - self._weight
+        world[3:] = -rot @ self._state[3:] - (ly * wz - lz * wy, lz * wx - lx * wz, lx * wy - ly * wx)
+        self.world = world
+        self.sensor = (rot.T @ world.reshape(2, 3).T).T.reshape(6)

@@ -54,7 +54,7 @@ class ModeLimits:
 def rotvec_to_quat(rotvec: np.ndarray) -> np.ndarray:
     """Rotation vector (rad) -> unit quaternion (w, x, y, z)."""
     q = np.empty(4)
-    angle = float(np.linalg.norm(rotvec))
+    angle = float(np.sqrt(rotvec @ rotvec))
     if angle < 1e-12:
         return np.array([1.0, 0.0, 0.0, 0.0])
     mujoco.mju_axisAngle2Quat(q, rotvec / angle, angle)
@@ -75,8 +75,18 @@ def quat_to_rotvec(q: np.ndarray) -> np.ndarray:
     return out
 
 
+_CONJ = np.array([1.0, -1.0, -1.0, -1.0])
+_IDENTITY = np.array([1.0, 0.0, 0.0, 0.0])
+
+
+def _unit_or(q: np.ndarray, fallback: np.ndarray) -> np.ndarray:
+    """``q`` normalised, or ``fallback`` when ``q`` is (nearly) zero."""
+    n = float(np.sqrt(q @ q))
+    return q / n if n > 1e-9 else fallback
+
+
 def _clip_norm(v: np.ndarray, limit: float) -> np.ndarray:
-    n = float(np.linalg.norm(v))
+    n = float(np.sqrt(v @ v))
     return v if n <= limit else v * (limit / n)
 
 
@@ -91,6 +101,9 @@ class ActionMode(ABC):
         self.limits = limits
         self._low = np.asarray(limits.workspace_low)
         self._high = np.asarray(limits.workspace_high)
+        self._k_pos = np.full(3, limits.stiffness_pos)
+        self._k_rot = np.full(3, limits.stiffness_rot)
+        self._zeros3 = np.zeros(3)
         self.space = self._make_space()
 
     @abstractmethod
@@ -104,10 +117,7 @@ class ActionMode(ABC):
 
     def hold(self, pos: np.ndarray, quat: np.ndarray) -> ImpedanceCommand:
         """Stiff hold at ``pos``/``quat`` with the mode's default stiffness."""
-        lim = self.limits
-        return ImpedanceCommand(
-            pos=pos, quat=quat, stiffness_pos=np.full(3, lim.stiffness_pos), stiffness_rot=np.full(3, lim.stiffness_rot)
-        )
+        return ImpedanceCommand.trusted(pos, quat, self._k_pos, self._k_rot)
 
     @abstractmethod
     def command(self, action: np.ndarray, tcp_pos: np.ndarray, tcp_quat: np.ndarray) -> ImpedanceCommand:
@@ -165,7 +175,7 @@ class VariableImpedance(ActionMode):
     def command(self, action, tcp_pos, tcp_quat):
         self._delta_target(action[:6], tcp_pos, tcp_quat)
         k_pos, k_rot = self.stiffness(action[6:])
-        return ImpedanceCommand(pos=self.target_pos, quat=self.target_quat, stiffness_pos=k_pos, stiffness_rot=k_rot)
+        return ImpedanceCommand.trusted(self.target_pos, self.target_quat, k_pos, k_rot)
 
 
 class Impedance(ActionMode):
@@ -192,15 +202,13 @@ class Impedance(ActionMode):
         a = np.asarray(action, dtype=np.float64)
         step = _clip_norm(a[:3] - self.target_pos, lim.max_speed * self.dt)
         self.target_pos = self.target_pos + step
-        goal = a[3:7] if np.linalg.norm(a[3:7]) > 1e-9 else self.target_quat
-        goal = goal / np.linalg.norm(goal)
-        conj = np.array([self.target_quat[0], *(-self.target_quat[1:])])
+        goal = _unit_or(a[3:7], self.target_quat)
+        conj = self.target_quat * _CONJ
         rot = _clip_norm(quat_to_rotvec(quat_mul(goal, conj)), lim.max_angular_speed * self.dt)
         self.target_quat = quat_mul(rotvec_to_quat(rot), self.target_quat)
-        frame = a[10:14] if np.linalg.norm(a[10:14]) > 1e-9 else np.array([1.0, 0.0, 0.0, 0.0])
-        return ImpedanceCommand(
-            pos=self.target_pos, quat=self.target_quat, stiffness_pos=a[7:10], stiffness_frame=frame,
-            stiffness_rot=a[14:17], damping_ratio=float(a[17]), wrench=a[18:24],
+        frame = _unit_or(a[10:14], _IDENTITY)
+        return ImpedanceCommand.trusted(
+            self.target_pos, self.target_quat, a[7:10], a[14:17], frame, float(a[17]), a[18:24]
         )
 
 
@@ -219,7 +227,7 @@ class Kinesthetic(ActionMode):
 
     def command(self, action, tcp_pos, tcp_quat):
         """Zero stiffness, damped (see ``impedance.K_FLOOR_*``); the action itself is the hand wrench."""
-        return ImpedanceCommand(pos=tcp_pos, quat=tcp_quat, stiffness_pos=np.zeros(3), stiffness_rot=np.zeros(3))
+        return ImpedanceCommand.trusted(tcp_pos, tcp_quat, self._zeros3, self._zeros3)
 
 
 MODES: dict[str, type[ActionMode]] = {m.name: m for m in (DeltaPose, VariableImpedance, Impedance, Kinesthetic)}

@@ -16,8 +16,6 @@ def _vec(value: object, n: int, name: str) -> np.ndarray:
     arr = np.asarray(value, dtype=np.float64).reshape(-1)
     if arr.shape != (n,):
         raise ValueError(f"{name} must have {n} elements, got shape {np.shape(value)}")
-    if not np.all(np.isfinite(arr)):
-        raise ValueError(f"{name} must be finite, got {arr}")
     return arr
 
 
@@ -61,16 +59,40 @@ class ImpedanceCommand:
         self.wrench = _vec(self.wrench, 6, "wrench")
         if not np.isfinite(self.damping_ratio) or self.damping_ratio < 0:
             raise ValueError(f"damping_ratio must be finite and >= 0, got {self.damping_ratio}")
+        finite = np.isfinite(self.pos).all() and np.isfinite(self.wrench).all()
+        if not (finite and np.isfinite(self.stiffness_pos).all() and np.isfinite(self.stiffness_rot).all()):
+            raise ValueError(f"impedance command must be finite, got {self}")
+
+
+    @classmethod
+    def trusted(
+        cls,
+        pos: np.ndarray,
+        quat: np.ndarray,
+        stiffness_pos: np.ndarray,
+        stiffness_rot: np.ndarray,
+        stiffness_frame: np.ndarray = IDENTITY_QUAT,
+        damping_ratio: float = 1.0,
+        wrench: np.ndarray | None = None,
+    ) -> ImpedanceCommand:
+        """Build without the checks, for callers whose inputs are already validated float arrays of the right
+        shapes with unit quaternions: the env's action modes, which see only actions the env has checked
+        (finite, right shape) and clipped to the action box. Saves ~15 us per control step."""
+        cmd = object.__new__(cls)
+        cmd.pos, cmd.quat, cmd.stiffness_pos, cmd.stiffness_rot = pos, quat, stiffness_pos, stiffness_rot
+        cmd.stiffness_frame, cmd.damping_ratio = stiffness_frame, damping_ratio
+        cmd.wrench = np.zeros(6) if wrench is None else wrench
+        return cmd
 
 
 def _unit(q: np.ndarray, name: str) -> np.ndarray:
-    n = np.linalg.norm(q)
-    if n < 1e-9:
+    n = float(np.sqrt(q @ q))
+    if not n > 1e-9:
         raise ValueError(f"{name} must be a non-zero quaternion")
     return q / n
 
 
 def _nonneg(x: np.ndarray, name: str) -> np.ndarray:
-    if np.any(x < 0):
+    if (x < 0).any():
         raise ValueError(f"{name} must be >= 0, got {x}")
     return x

@@ -89,6 +89,13 @@ def quat_to_mat(q: np.ndarray) -> np.ndarray:
     return out.reshape(3, 3)
 
 
+def _as_slice(ids: np.ndarray) -> slice | np.ndarray:
+    """A slice for consecutive ids (faster numpy writes), else the ids themselves."""
+    if np.array_equal(ids, np.arange(ids[0], ids[0] + len(ids))):
+        return slice(int(ids[0]), int(ids[0]) + len(ids))
+    return ids
+
+
 class ImpedanceController:
     """Writes an :class:`ImpedanceCommand` (or a hand wrench) into a model built with the impedance actuators."""
 
@@ -103,6 +110,8 @@ class ImpedanceController:
         self._ff = np.array([aid(f"imp_ff{k}") for k in range(6)])
         self._hand = np.array([aid(f"hand{k}") for k in range(6)])
         adr = model.actuator_ctrladr
+        self._pos_sl = _as_slice(self._pos)
+        self._rot_sl = _as_slice(self._rot)
         self._pos_ctrl = adr[self._pos]
         self._ff_ctrl = adr[self._ff]
         self._hand_ctrl = adr[self._hand]
@@ -151,17 +160,19 @@ class ImpedanceController:
 
         lam_inv = self.apparent_inertia(data)
         r = quat_to_mat(command.quat)
-        m_pos = 1.0 / np.maximum(np.einsum("ij,ik,kj->j", v, lam_inv[:3, :3], v), 1e-9)
-        m_rot = 1.0 / np.maximum(np.einsum("ij,ik,kj->j", r, lam_inv[3:, 3:], r), 1e-9)
+        # Apparent mass along each stiffness axis a: 1 / (a^T (J M^-1 J^T) a).
+        m_pos = 1.0 / np.maximum(((lam_inv[:3, :3] @ v) * v).sum(axis=0), 1e-9)
+        m_rot = 1.0 / np.maximum(((lam_inv[3:, 3:] @ r) * r).sum(axis=0), 1e-9)
         k_pos, k_rot = command.stiffness_pos, command.stiffness_rot
         kv_pos = 2.0 * command.damping_ratio * np.sqrt(np.maximum(k_pos, K_FLOOR_POS) * m_pos)
         kv_rot = 2.0 * command.damping_ratio * np.sqrt(np.maximum(k_rot, K_FLOOR_ROT) * m_rot)
-        m.actuator_gainprm[self._pos, 0] = k_pos
-        m.actuator_biasprm[self._pos, 1] = -k_pos
-        m.actuator_biasprm[self._pos, 2] = -kv_pos
-        m.actuator_gainprm[self._rot, 0] = k_rot
-        m.actuator_biasprm[self._rot, 1] = -k_rot
-        m.actuator_biasprm[self._rot, 2] = -kv_rot
+        gain, bias = m.actuator_gainprm, m.actuator_biasprm
+        gain[self._pos_sl, 0] = k_pos
+        bias[self._pos_sl, 1] = -k_pos
+        bias[self._pos_sl, 2] = -kv_pos
+        gain[self._rot_sl, 0] = k_rot
+        bias[self._rot_sl, 1] = -k_rot
+        bias[self._rot_sl, 2] = -kv_rot
         wrench = command.wrench
         if self._prev_target is not None:
             v_target = (command.pos - self._prev_target) / self.dt

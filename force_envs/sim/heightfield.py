@@ -47,15 +47,23 @@ class Workpiece:
 
     def normal(self, xy: np.ndarray) -> np.ndarray:
         """Outward unit normal (..., 3) at the surface above ``xy``."""
-        _, hu, hv, *_ = self.height(*self.local(xy))
-        n = np.stack([-hu, -hv, np.ones_like(hu)], axis=-1)
-        return n / np.linalg.norm(n, axis=-1, keepdims=True)
+        return self.normal_and_curvature(xy)[0]
 
     def mean_curvature(self, xy: np.ndarray) -> np.ndarray:
         """Mean curvature (1/m), positive where the surface is convex (a dome top), at the surface above ``xy``."""
+        return self.normal_and_curvature(xy)[1]
+
+    def normal_and_curvature(self, xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(outward unit normal (..., 3), mean curvature (...,) 1/m) from one evaluation of the height function."""
         _, hu, hv, huu, hvv, huv = self.height(*self.local(xy))
         g = 1.0 + hu**2 + hv**2
-        return -((1 + hv**2) * huu - 2 * hu * hv * huv + (1 + hu**2) * hvv) / (2.0 * g**1.5)
+        n = np.stack([-hu, -hv, np.ones_like(hu)], axis=-1) / np.sqrt(g)[..., None]
+        kappa = -((1 + hv**2) * huu - 2 * hu * hv * huv + (1 + hu**2) * hvv) / (2.0 * g**1.5)
+        return n, kappa
+
+    def table(self, spacing: float = 0.002) -> SurfaceTable:
+        """A precomputed grid of normals and curvature for fast per-step lookups (see :class:`SurfaceTable`)."""
+        return SurfaceTable(self, spacing)
 
     def add_to(self, spec: mujoco.MjSpec, name: str) -> None:
         """Add the height-field asset, a body ``name`` and its geom (workpiece contact profile) to ``spec``."""
@@ -75,3 +83,37 @@ class Workpiece:
             rgba=(0.72, 0.74, 0.78, 1),
         )
         set_contact(geom, WORKPIECE)
+
+
+class SurfaceTable:
+    """Normals and mean curvature of a :class:`Workpiece` on a regular grid, bilinearly interpolated.
+
+    Per-step task metrics need the surface at one point; evaluating the analytic height function costs ~30 us of
+    numpy overhead per call, a lookup ~5 us. At the default 2 mm spacing the interpolation error on the Polish
+    workpiece is below 1e-4 in the normal and 0.02 1/m in curvature. Points outside the footprint are clamped to
+    its edge.
+    """
+
+    def __init__(self, workpiece: Workpiece, spacing: float) -> None:
+        half = workpiece.size / 2.0
+        n = int(round(workpiece.size / spacing)) + 1
+        g = np.linspace(-half, half, n)
+        u, v = np.meshgrid(g, g, indexing="ij")
+        xy = np.stack([u + workpiece.center[0], v + workpiece.center[1]], axis=-1)
+        normal, kappa = workpiece.normal_and_curvature(xy)
+        self._values = np.concatenate([normal, kappa[..., None]], axis=-1)  # (n, n, 4): nx, ny, nz, kappa
+        self._x0 = workpiece.center[0] - half
+        self._y0 = workpiece.center[1] - half
+        self._inv = (n - 1) / workpiece.size
+        self._last = n - 2
+
+    def lookup(self, x: float, y: float) -> tuple[np.ndarray, float]:
+        """(unit normal (3,), mean curvature 1/m) at the surface above (x, y) (m, base frame)."""
+        fx = min(max((x - self._x0) * self._inv, 0.0), self._last + 1.0)
+        fy = min(max((y - self._y0) * self._inv, 0.0), self._last + 1.0)
+        i, j = min(int(fx), self._last), min(int(fy), self._last)
+        tx, ty = fx - i, fy - j
+        c = self._values[i : i + 2, j : j + 2]
+        val = (c[0, 0] * (1 - ty) + c[0, 1] * ty) * (1 - tx) + (c[1, 0] * (1 - ty) + c[1, 1] * ty) * tx
+        normal = val[:3]
+        return normal / np.sqrt(normal @ normal), float(val[3])

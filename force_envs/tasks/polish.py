@@ -82,7 +82,10 @@ WORKPIECE = Workpiece(center=(0.44, 0.0), size=0.4, base_height=0.02, height=pol
 
 def force_target(workpiece: Workpiece, xy: np.ndarray) -> np.ndarray:
     """The skilled worker's normal force F*(x) (N) over the surface: 9 N, more on convex regions, more toward +x."""
-    kappa = workpiece.mean_curvature(xy)
+    return _force_law(workpiece, xy, workpiece.mean_curvature(xy))
+
+
+def _force_law(workpiece: Workpiece, xy: np.ndarray, kappa: np.ndarray) -> np.ndarray:
     u, _ = workpiece.local(xy)
     return 9.0 + 2.5 * np.tanh(kappa / 4.0) + 1.5 * (u / 0.2)
 
@@ -123,6 +126,7 @@ class PolishTask(Task):
 
     def __init__(self, workpiece: Workpiece = WORKPIECE) -> None:
         self.workpiece = workpiece
+        self._surface = workpiece.table()
         self.path_angle = 0.0
         self._points = np.zeros((N_WAYPOINTS, 3))
         self._normals = np.zeros((N_WAYPOINTS, 3))
@@ -169,6 +173,7 @@ class PolishTask(Task):
         seg = np.diff(self._points, axis=0)
         self._seg = seg
         self._seg_len = np.linalg.norm(seg, axis=1)
+        self._inv_len2 = 1.0 / self._seg_len**2
         self._cum = np.r_[0.0, np.cumsum(self._seg_len)]
         self.length = float(self._cum[-1])
         self._progress = 0.0
@@ -196,11 +201,11 @@ class PolishTask(Task):
     def project(self, p: np.ndarray) -> tuple[float, float]:
         """(arc length s (m) of the closest path point to ``p``, distance (m) of ``p`` from the path)."""
         rel = p - self._points[:-1]
-        t = np.clip(np.einsum("ij,ij->i", rel, self._seg) / self._seg_len**2, 0.0, 1.0)
-        closest = self._points[:-1] + t[:, None] * self._seg
-        dist = np.linalg.norm(p - closest, axis=1)
-        i = int(np.argmin(dist))
-        return float(self._cum[i] + t[i] * self._seg_len[i]), float(dist[i])
+        t = ((rel * self._seg).sum(axis=1) * self._inv_len2).clip(0.0, 1.0)
+        diff = rel - t[:, None] * self._seg
+        dist2 = (diff * diff).sum(axis=1)
+        i = int(dist2.argmin())
+        return float(self._cum[i] + t[i] * self._seg_len[i]), float(np.sqrt(dist2[i]))
 
     def true_contact(self, data: mujoco.MjData) -> tuple[bool, np.ndarray, np.ndarray]:
         """(in contact, net contact force on the tool (N, world), contact centroid (m)) from the simulator."""
@@ -211,9 +216,9 @@ class PolishTask(Task):
         in_contact, force, centroid = self.true_contact(state.data)
         point = centroid if in_contact else state.tcp_pos
         s, err = self.project(point)
-        normal = self.workpiece.normal(point[:2])
+        normal, kappa = self._surface.lookup(point[0], point[1])
         f_n = float(force @ normal) if in_contact else 0.0
-        f_star = float(self.force_target(point[:2]))
+        f_star = float(_force_law(self.workpiece, point[:2], kappa))
         gained = 0.0
         if in_contact:
             self._contact_started = True
