@@ -57,7 +57,9 @@ class Teaching:
     reached_end: bool
 
 
-def teach(env: gym.Env, rng: np.random.Generator, params: PolishTeacherParams, seed: int, path_angle: float) -> Teaching:
+def teach(
+    env: gym.Env, rng: np.random.Generator, params: PolishTeacherParams, seed: int, path_angle: float
+) -> Teaching:
     """Phase 1 on a ``control="kinesthetic"`` Polish env: guide the head along the path by hand."""
     obs, _ = env.reset(seed=seed, options={"path_angle": path_angle})
     task = env.unwrapped.task
@@ -89,7 +91,7 @@ def teach(env: gym.Env, rng: np.random.Generator, params: PolishTeacherParams, s
             touching, t_touch = True, k * dt
         if touching:
             since = k * dt - t_touch
-            tangent = (pts[min(i + 1, len(pts) - 1)] - pts[max(i - 1, 0)])
+            tangent = pts[min(i + 1, len(pts) - 1)] - pts[max(i - 1, 0)]
             tangent /= np.linalg.norm(tangent)
             moving = since > params.settle_time
             goal_vel = speed * profile[k] * tangent * moving
@@ -127,8 +129,11 @@ def replay_actions(teaching: Teaching, hold_steps: int = 190, overrun: float = 0
     actions = [
         Impedance.pack(
             ImpedanceCommand(
-                pos=p, quat=q, stiffness_pos=np.full(3, REPLAY_STIFFNESS),
-                stiffness_rot=np.full(3, REPLAY_ROT_STIFFNESS), damping_ratio=1.0,
+                pos=p,
+                quat=q,
+                stiffness_pos=np.full(3, REPLAY_STIFFNESS),
+                stiffness_rot=np.full(3, REPLAY_ROT_STIFFNESS),
+                damping_ratio=1.0,
             )
         )
         for p, q in zip(teaching.pos[1:], teaching.quat[1:], strict=True)
@@ -137,8 +142,10 @@ def replay_actions(teaching: Teaching, hold_steps: int = 190, overrun: float = 0
     direction -= np.dot(direction, _tool_z(teaching.quat[-1])) * _tool_z(teaching.quat[-1])
     end = Impedance.pack(
         ImpedanceCommand(
-            pos=teaching.pos[-1] + overrun * direction / max(np.linalg.norm(direction), 1e-9), quat=teaching.quat[-1],
-            stiffness_pos=np.full(3, REPLAY_STIFFNESS), stiffness_rot=np.full(3, REPLAY_ROT_STIFFNESS),
+            pos=teaching.pos[-1] + overrun * direction / max(np.linalg.norm(direction), 1e-9),
+            quat=teaching.quat[-1],
+            stiffness_pos=np.full(3, REPLAY_STIFFNESS),
+            stiffness_rot=np.full(3, REPLAY_ROT_STIFFNESS),
         )
     )
     return np.asarray(actions + [end] * hold_steps, dtype=np.float32)

@@ -99,9 +99,14 @@ class EpisodeLog(gym.Wrapper):
         stack = lambda items: {k: np.stack([it[k] for it in items]) for k in items[0]}  # noqa: E731
         self.episodes.append(
             EpisodeBuffer(
-                id=len(self.episodes), seed=cur["seed"], observations=stack(cur["obs"]),
-                actions=np.stack(cur["act"]), rewards=cur["rew"], terminations=cur["term"],
-                truncations=cur["trunc"], infos=stack(cur["info"]),
+                id=len(self.episodes),
+                seed=cur["seed"],
+                observations=stack(cur["obs"]),
+                actions=np.stack(cur["act"]),
+                rewards=cur["rew"],
+                terminations=cur["term"],
+                truncations=cur["trunc"],
+                infos=stack(cur["info"]),
             )
         )
 
@@ -152,9 +157,15 @@ def write_dataset(
     try:
         with _datasets_root(tmp_root):
             minari.create_dataset_from_buffers(
-                dataset_id=dataset_id, buffer=buffers, env=env.spec, algorithm_name="scripted-human teacher",
-                author="force_envs", code_permalink="demos/", description=description,
-                action_space=env.action_space, observation_space=env.observation_space,
+                dataset_id=dataset_id,
+                buffer=buffers,
+                env=env.spec,
+                algorithm_name="scripted-human teacher",
+                author="force_envs",
+                code_permalink="demos/",
+                description=description,
+                action_space=env.action_space,
+                observation_space=env.observation_space,
             )
         final.parent.mkdir(parents=True, exist_ok=True)
         if final.exists():

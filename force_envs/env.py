@@ -43,8 +43,10 @@ from force_envs.sim.tool import FLANGE_TO_TOOL_QUAT, TCP_SITE
 from force_envs.task import StepState, Task
 
 #: MuJoCo resets the simulation silently when one of these fires (DESIGN.md); we end the episode with a flag.
-_DIVERGENCE = [int(w) for w in (mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_BADQVEL,
-                                mujoco.mjtWarning.mjWARN_BADQPOS)]
+_DIVERGENCE = [
+    int(w)
+    for w in (mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_BADQVEL, mujoco.mjtWarning.mjWARN_BADQPOS)
+]
 
 
 def _box(shape: tuple[int, ...]) -> spaces.Box:
@@ -113,7 +115,12 @@ class ForceEnv(gym.Env):
         robot_info = self.scene.robot
         jids = [self.model.joint(n).id for n in robot_info.joint_names]
         self._qadr = np.array([self.model.jnt_qposadr[j] for j in jids])
-        self._dofs = np.concatenate([np.arange(self.model.jnt_dofadr[j], self.model.jnt_dofadr[j] + (6 if robot == "floating" else 1)) for j in jids])
+        self._dofs = np.concatenate(
+            [
+                np.arange(self.model.jnt_dofadr[j], self.model.jnt_dofadr[j] + (6 if robot == "floating" else 1))
+                for j in jids
+            ]
+        )
         self._continuous = np.array(robot_info.continuous, dtype=bool)
         self._is_jaco = robot == "jaco"
         self._tcp = self.model.site(TCP_SITE).id
@@ -122,9 +129,16 @@ class ForceEnv(gym.Env):
         nq_obs = 2 * int(self._continuous.sum()) + int((~self._continuous).sum()) if self._is_jaco else 7
 
         obs = {
-            "tcp_pos": _box((3,)), "tcp_quat": _box((4,)), "tcp_linvel": _box((3,)), "tcp_angvel": _box((3,)),
-            "wrench": _box((6,)), "wrench_world": _box((6,)), "wrench_raw": _box((6,)),
-            "joint_pos": _box((nq_obs,)), "joint_vel": _box((6,)), "time": _box((1,)),
+            "tcp_pos": _box((3,)),
+            "tcp_quat": _box((4,)),
+            "tcp_linvel": _box((3,)),
+            "tcp_angvel": _box((3,)),
+            "wrench": _box((6,)),
+            "wrench_world": _box((6,)),
+            "wrench_raw": _box((6,)),
+            "joint_pos": _box((nq_obs,)),
+            "joint_vel": _box((6,)),
+            "time": _box((1,)),
         }
         obs.update(task.public_spaces())
         if privileged:
@@ -142,7 +156,9 @@ class ForceEnv(gym.Env):
         m, d = self.model, self.data
         mujoco.mj_resetData(m, d)
         if self._is_jaco:
-            params = self._base_joint_params.sample(self.np_random) if self.randomize_joints else self._base_joint_params
+            params = (
+                self._base_joint_params.sample(self.np_random) if self.randomize_joints else self._base_joint_params
+            )
             armature, friction, damping = params.arrays()
             m.dof_armature[self._dofs] = armature
             m.dof_frictionloss[self._dofs] = friction
@@ -225,9 +241,17 @@ class ForceEnv(gym.Env):
         mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_SITE, self._tcp, self._vel, 0)
         power = float(np.abs(d.qfrc_actuator[self._dofs] * d.qvel[self._dofs]).sum())
         return StepState(
-            model=m, data=d, time=self._steps * self.dt, dt=self.dt, tcp_pos=pos, tcp_quat=quat,
-            tcp_linvel=self._vel[3:].copy(), tcp_angvel=self._vel[:3].copy(), wrench=self.sensor.sensor,
-            wrench_world=self.sensor.world, joint_power=power,
+            model=m,
+            data=d,
+            time=self._steps * self.dt,
+            dt=self.dt,
+            tcp_pos=pos,
+            tcp_quat=quat,
+            tcp_linvel=self._vel[3:].copy(),
+            tcp_angvel=self._vel[:3].copy(),
+            wrench=self.sensor.sensor,
+            wrench_world=self.sensor.world,
+            joint_power=power,
         )
 
     def _observation(self) -> dict[str, np.ndarray]:
@@ -239,9 +263,16 @@ class ForceEnv(gym.Env):
         else:
             joint_pos = d.qpos[self._qadr[0] : self._qadr[0] + 7].copy()
         obs = {
-            "tcp_pos": s.tcp_pos, "tcp_quat": s.tcp_quat, "tcp_linvel": s.tcp_linvel, "tcp_angvel": s.tcp_angvel,
-            "wrench": s.wrench, "wrench_world": s.wrench_world, "wrench_raw": self.sensor.raw,
-            "joint_pos": joint_pos, "joint_vel": d.qvel[self._dofs].copy(), "time": np.array([s.time]),
+            "tcp_pos": s.tcp_pos,
+            "tcp_quat": s.tcp_quat,
+            "tcp_linvel": s.tcp_linvel,
+            "tcp_angvel": s.tcp_angvel,
+            "wrench": s.wrench,
+            "wrench_world": s.wrench_world,
+            "wrench_raw": self.sensor.raw,
+            "joint_pos": joint_pos,
+            "joint_vel": d.qvel[self._dofs].copy(),
+            "time": np.array([s.time]),
         }
         obs.update(self.task.public_obs())
         if self.privileged:

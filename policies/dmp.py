@@ -41,6 +41,10 @@ from typing import NamedTuple
 
 import numpy as np
 
+from policies.quaternion import conjugate as quat_conj
+from policies.quaternion import exp as quat_exp
+from policies.quaternion import log as quat_log
+from policies.quaternion import multiply as quat_mul
 from policies.serialization import register
 
 
@@ -55,60 +59,6 @@ class CartesianState(NamedTuple):
     v: np.ndarray
     q: np.ndarray
     omega: np.ndarray
-
-
-def _hamilton_table() -> np.ndarray:
-    """``C (4, 4, 4)`` with ``(a * b)_i = sum_jk C_ijk a_j b_k`` for w-first quaternions."""
-    C = np.zeros((4, 4, 4))
-    # (unit of a, unit of b) -> (sign, unit of the product), units ordered 1, i, j, k
-    products = {
-        (0, 0): (1, 0),
-        (1, 1): (-1, 0),
-        (2, 2): (-1, 0),
-        (3, 3): (-1, 0),
-        (1, 2): (1, 3),
-        (2, 1): (-1, 3),
-    }
-    products |= {(2, 3): (1, 1), (3, 2): (-1, 1), (3, 1): (1, 2), (1, 3): (-1, 2)}
-    products |= {(0, u): (1, u) for u in (1, 2, 3)} | {(u, 0): (1, u) for u in (1, 2, 3)}
-    for (j, k), (sign, i) in products.items():
-        C[i, j, k] = sign
-    return C
-
-
-_HAMILTON = _hamilton_table()
-
-
-def quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Hamilton product ``a * b`` of w-first quaternions ``(..., 4)`` (one einsum, fast on single ones)."""
-    return np.einsum("ijk,...j,...k->...i", _HAMILTON, a, b)
-
-
-_CONJ = np.array([1.0, -1.0, -1.0, -1.0])
-
-
-def quat_conj(q: np.ndarray) -> np.ndarray:
-    """Conjugate (inverse, for unit quaternions) of w-first quaternions ``(..., 4)``."""
-    return q * _CONJ
-
-
-def quat_log(q: np.ndarray) -> np.ndarray:
-    """Logarithm of unit quaternions ``(..., 4) -> (..., 3)``: ``arccos(w) u`` (half the rotation vector).
-
-    ``q`` and ``-q`` give the same result, the one with ``w >= 0``: the shortest rotation.
-    """
-    w, v = q[..., :1], q[..., 1:]
-    v = np.where(w < 0, -v, v)
-    n = np.sqrt(np.sum(v * v, axis=-1, keepdims=True))
-    angle = np.arctan2(n, np.abs(w))
-    return v * np.divide(angle, n, out=np.ones_like(n), where=n > 1e-12)
-
-
-def quat_exp(r: np.ndarray) -> np.ndarray:
-    """Exponential ``(..., 3) -> (..., 4)``: ``[cos|r|, sin|r| r/|r|]``, the inverse of :func:`quat_log`."""
-    n = np.sqrt(np.sum(r * r, axis=-1, keepdims=True))
-    s = np.divide(np.sin(n), n, out=np.ones_like(n), where=n > 1e-12)
-    return np.concatenate([np.cos(n), s * r], axis=-1)
 
 
 def _unit_quaternions(quaternions: np.ndarray, T: int) -> np.ndarray:

@@ -55,7 +55,6 @@ Choices where the paper is ambiguous or wrong:
 
 from __future__ import annotations
 
-import math
 import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -65,6 +64,7 @@ import numpy as np
 from scipy.linalg import solve_triangular
 from sklearn.cluster import KMeans
 
+from policies import quaternion
 from policies.gmr import GaussianConditional, GaussianMixtureModel
 from policies.serialization import register
 
@@ -714,27 +714,6 @@ class BeliefRegressor:
         return y[: self._n_twist], y[self._n_twist :]
 
 
-def quat_multiply(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Hamilton product ``a (x) b`` of w-first quaternions ``(4,)``."""
-    aw, ax, ay, az = a
-    bw, bx, by, bz = b
-    return np.array(
-        [
-            aw * bw - ax * bx - ay * by - az * bz,
-            aw * bx + ax * bw + ay * bz - az * by,
-            aw * by - ax * bz + ay * bw + az * bx,
-            aw * bz + ax * by - ay * bx + az * bw,
-        ]
-    )
-
-
-def quat_exp(v: np.ndarray) -> np.ndarray:
-    """Unit quaternion ``exp([0, v]) = [cos|v|, sin|v| v/|v|]`` of a half rotation vector ``v (3,)`` (rad)."""
-    angle = math.sqrt(float(v @ v))
-    scale = math.sin(angle) / angle if angle > 1e-8 else 1.0 - angle * angle / 6.0
-    return np.array([math.cos(angle), scale * v[0], scale * v[1], scale * v[2]])
-
-
 def integrate_pose(
     x: np.ndarray, q: np.ndarray, xdot: np.ndarray, qdot: np.ndarray, dt: float
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -760,6 +739,6 @@ def integrate_pose(
     if not norm > 0.0 or not dt > 0.0:
         raise ValueError("q must be non-zero and dt positive")
     q = q / norm
-    half_omega = quat_multiply(qdot, q * np.array([1.0, -1.0, -1.0, -1.0]))[1:]
-    q_next = quat_multiply(quat_exp(dt * half_omega), q)
+    half_omega = quaternion.multiply(qdot, quaternion.conjugate(q))[1:]
+    q_next = quaternion.multiply(quaternion.exp(dt * half_omega), q)
     return x + dt * xdot, q_next / np.linalg.norm(q_next)

@@ -30,8 +30,9 @@ from scripts._common import write_json  # noqa: E402
 
 def bench_polish(robot: str, control_hz: float, steps: int) -> dict:
     """Time ``steps`` env steps of a stroke in contact, and the ``mj_step`` calls inside them."""
-    env = gym.make("force_envs/Polish-v0", robot=robot, control="impedance", control_hz=control_hz,
-                   max_episode_seconds=1e6)
+    env = gym.make(
+        "force_envs/Polish-v0", robot=robot, control="impedance", control_hz=control_hz, max_episode_seconds=1e6
+    )
     base = env.unwrapped
     obs, _ = env.reset(seed=0, options={"path_angle": 0.0})
     task = base.task
@@ -39,9 +40,14 @@ def bench_polish(robot: str, control_hz: float, steps: int) -> dict:
     up = np.array([0.0, 0.0, 1.0])
     # TCP targets 4 mm into the surface (sphere pad: TCP = p + r (n - z) touches at p), plus a 5 N push.
     actions = [
-        Impedance.pack(ImpedanceCommand(
-            pos=p + task.pad_radius * (n - up) - 0.004 * n, quat=obs["tcp_quat"], stiffness_pos=[1500, 1500, 1500],
-            wrench=np.r_[-5.0 * n, 0, 0, 0]))
+        Impedance.pack(
+            ImpedanceCommand(
+                pos=p + task.pad_radius * (n - up) - 0.004 * n,
+                quat=obs["tcp_quat"],
+                stiffness_pos=[1500, 1500, 1500],
+                wrench=np.r_[-5.0 * n, 0, 0, 0],
+            )
+        )
         for p, n in zip(pts, normals, strict=True)
     ]
     for _ in range(int(control_hz)):  # one second to settle into contact at the path start
@@ -66,9 +72,13 @@ def bench_polish(robot: str, control_hz: float, steps: int) -> dict:
         env_module.mujoco.mj_step = mj_step
     sim_s = steps * base.dt
     return {
-        "robot": robot, "control_hz": control_hz, "env_steps_per_s": steps / env_wall,
-        "sim_s_per_wall_s": sim_s / env_wall, "raw_sim_s_per_wall_s": sim_s / inside[0],
-        "raw_mj_steps_per_s": steps * base.n_substeps / inside[0], "ratio_env_to_raw": env_wall / inside[0],
+        "robot": robot,
+        "control_hz": control_hz,
+        "env_steps_per_s": steps / env_wall,
+        "sim_s_per_wall_s": sim_s / env_wall,
+        "raw_sim_s_per_wall_s": sim_s / inside[0],
+        "raw_mj_steps_per_s": steps * base.n_substeps / inside[0],
+        "ratio_env_to_raw": env_wall / inside[0],
         "contact_fraction": contact / steps,
     }
 
@@ -80,11 +90,15 @@ def main(argv: list[str] | None = None) -> dict:
     parser.add_argument("--json", default=None)
     args = parser.parse_args(argv)
     rows = [bench_polish(r, hz, args.steps) for r in ("jaco", "floating") for hz in (20.0, 125.0)]
-    print(f"{'robot':9s} {'Hz':>5s} {'env steps/s':>12s} {'sim s/wall s':>13s} {'raw sim s/s':>12s} {'ratio':>6s}"
-          f" {'contact':>8s}")
+    print(
+        f"{'robot':9s} {'Hz':>5s} {'env steps/s':>12s} {'sim s/wall s':>13s} {'raw sim s/s':>12s} {'ratio':>6s}"
+        f" {'contact':>8s}"
+    )
     for r in rows:
-        print(f"{r['robot']:9s} {r['control_hz']:5.0f} {r['env_steps_per_s']:12.0f} {r['sim_s_per_wall_s']:13.1f} "
-              f"{r['raw_sim_s_per_wall_s']:12.1f} {r['ratio_env_to_raw']:6.2f} {100 * r['contact_fraction']:7.0f}%")
+        print(
+            f"{r['robot']:9s} {r['control_hz']:5.0f} {r['env_steps_per_s']:12.0f} {r['sim_s_per_wall_s']:13.1f} "
+            f"{r['raw_sim_s_per_wall_s']:12.1f} {r['ratio_env_to_raw']:6.2f} {100 * r['contact_fraction']:7.0f}%"
+        )
     figures = {"task": args.task, "rows": rows}
     write_json(args.json, figures)
     return figures

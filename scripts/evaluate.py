@@ -22,7 +22,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 import force_envs  # noqa: E402,F401
 import policies  # noqa: E402
-from demos.polish_teacher import PolishTeacherParams, RATE_HZ, replay_actions, teach  # noqa: E402
+from demos.polish_teacher import RATE_HZ, PolishTeacherParams, replay_actions, teach  # noqa: E402
 from scripts._common import write_json  # noqa: E402
 
 PAPER = {"in_3sigma_band": 0.903, "force_rmse": 1.58}
@@ -85,7 +85,9 @@ def plots(folder: str, lfd_trace: np.ndarray, policy) -> list[str]:
     ax.plot(t, f_hat, "k", lw=1.5, label="planned F_hat")
     ax.plot(t, f, "r", lw=1, label="contact force (LfD policy)")
     ax.plot(t, f_star, "g--", lw=1, label="worker's F*")
-    ax.set(xlabel="time (s)", ylabel="normal force (N)", title="Force tracking on a held-out path (cf. seed 000 Fig. 12b)")
+    ax.set(
+        xlabel="time (s)", ylabel="normal force (N)", title="Force tracking on a held-out path (cf. seed 000 Fig. 12b)"
+    )
     ax.legend(fontsize=8)
     files.append(str(Path(folder) / "polish_force_tracking.png"))
     fig.tight_layout()
@@ -138,13 +140,18 @@ def main(argv: list[str] | None = None) -> dict:
     keys = ("in_3sigma_band", "force_in_band", "force_rmse", "progress", "is_success")
     table = {name: {k: float(np.nanmean([r[k] for r in rs])) for k in keys} for name, rs in rows.items()}
     print(f"held-out paths (deg): {[round(a, 1) for a in angles]}   robot: {args.robot}")
-    print(f"{'':18s} {'in 3-sigma band':>15s} {'F in +-1.5 N':>12s} {'F RMSE (N)':>10s} {'progress':>8s} {'success':>7s}")
-    print(f"{'paper (seed 000)':18s} {100 * PAPER['in_3sigma_band']:14.1f}% {'-':>12s} {PAPER['force_rmse']:10.2f} {'-':>8s} {'-':>7s}")
+    print(
+        f"{'':18s} {'in 3-sigma band':>15s} {'F in +-1.5 N':>12s} {'F RMSE (N)':>10s} {'progress':>8s} {'success':>7s}"
+    )
+    paper = f"{100 * PAPER['in_3sigma_band']:14.1f}% {'-':>12s} {PAPER['force_rmse']:10.2f} {'-':>8s} {'-':>7s}"
+    print(f"{'paper (seed 000)':18s} {paper}")
     for name, label in (("lfd", "LfD (GMR + GP)"), ("constant", "constant force"), ("teacher", "teacher")):
         r = table[name]
         band = "-" if np.isnan(r["in_3sigma_band"]) else f"{100 * r['in_3sigma_band']:.1f}%"
-        print(f"{label:18s} {band:>15s} {100 * r['force_in_band']:11.1f}% {r['force_rmse']:10.2f} "
-              f"{r['progress']:8.2f} {100 * r['is_success']:6.0f}%")
+        print(
+            f"{label:18s} {band:>15s} {100 * r['force_in_band']:11.1f}% {r['force_rmse']:10.2f} "
+            f"{r['progress']:8.2f} {100 * r['is_success']:6.0f}%"
+        )
     files = plots(args.plots, rows["lfd"][0]["trace"], policy) if len(rows["lfd"][0]["trace"]) else []
     print("plots:", ", ".join(files))
     figures = {"angles": angles, "robot": args.robot, "paper": PAPER, "table": table, "plots": files}

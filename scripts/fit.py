@@ -1,6 +1,6 @@
 """Fit the seed 000 polishing model from a recorded dataset and save the policy.
 
-    python scripts/fit.py --task polish --data datasets --out results/polish_policy.npz
+python scripts/fit.py --task polish --data datasets --out results/polish_policy.npz
 """
 
 from __future__ import annotations
@@ -37,10 +37,17 @@ def main(argv: list[str] | None = None) -> dict:
     t0 = time.perf_counter()
     policy, fitted, n = fit(args.task, args.data)
     path = policies.save(policy, args.out)
-    figures = {"demos": n, "paths": len(fitted.path_models), "fit_s": time.perf_counter() - t0,
-               "components_per_path": [m.n_components for m in fitted.path_models], "policy_file": str(path)}
-    print(f"fitted {figures['paths']} paths from {n} demos in {figures['fit_s']:.1f} s; "
-          f"GMM K by BIC per path: {figures['components_per_path']}; saved {path}")
+    figures = {
+        "demos": n,
+        "paths": len(fitted.path_models),
+        "fit_s": time.perf_counter() - t0,
+        "components_per_path": [m.n_components for m in fitted.path_models],
+        "policy_file": str(path),
+    }
+    print(
+        f"fitted {figures['paths']} paths from {n} demos in {figures['fit_s']:.1f} s; "
+        f"GMM K by BIC per path: {figures['components_per_path']}; saved {path}"
+    )
     write_json(args.json, figures)
     return figures
 

@@ -42,21 +42,33 @@ def main(argv: list[str] | None = None) -> dict:
     t0 = time.perf_counter()
     run, env, successes = record_polish_demos(args.robot, angles, args.episodes, seed=args.seed)
     ds = write_dataset(
-        env, run, DATASET_IDS[args.task], args.out,
+        env,
+        run,
+        DATASET_IDS[args.task],
+        args.out,
         description=f"seed 000 sec. 4.1 polishing demos: {args.paths} paths x {args.episodes} demos, {args.robot}",
         overwrite=True,
     )
     lengths = [len(ep.rewards) for ep in ds.iterate_episodes()]
     figures = {
-        "task": args.task, "robot": args.robot, "dataset_id": DATASET_IDS[args.task], "root": str(args.out),
-        "episodes": ds.total_episodes, "steps": ds.total_steps, "teacher_success": float(np.mean(successes)),
-        "episode_length_mean": float(np.mean(lengths)), "episode_length_min": int(np.min(lengths)),
-        "episode_length_max": int(np.max(lengths)), "wall_s": time.perf_counter() - t0,
+        "task": args.task,
+        "robot": args.robot,
+        "dataset_id": DATASET_IDS[args.task],
+        "root": str(args.out),
+        "episodes": ds.total_episodes,
+        "steps": ds.total_steps,
+        "teacher_success": float(np.mean(successes)),
+        "episode_length_mean": float(np.mean(lengths)),
+        "episode_length_min": int(np.min(lengths)),
+        "episode_length_max": int(np.max(lengths)),
+        "wall_s": time.perf_counter() - t0,
     }
     print(f"recorded {figures['episodes']} demos ({figures['steps']} steps) to {args.out}/{DATASET_IDS[args.task]}")
-    print(f"teacher success {100 * figures['teacher_success']:.1f} %   episode length "
-          f"{figures['episode_length_mean']:.0f} steps [{figures['episode_length_min']}, "
-          f"{figures['episode_length_max']}] at 125 Hz   ({figures['wall_s']:.1f} s)")
+    print(
+        f"teacher success {100 * figures['teacher_success']:.1f} %   episode length "
+        f"{figures['episode_length_mean']:.0f} steps [{figures['episode_length_min']}, "
+        f"{figures['episode_length_max']}] at 125 Hz   ({figures['wall_s']:.1f} s)"
+    )
     write_json(args.json, figures)
     return figures
 

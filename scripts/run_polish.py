@@ -1,6 +1,6 @@
 """The main job: record Polish teacher demos, fit the seed 000 model, evaluate it, print the table, write plots.
 
-    python scripts/run_polish.py [--robot jaco] [--paths 8] [--episodes 5] [--out results]
+python scripts/run_polish.py [--robot jaco] [--paths 8] [--episodes 5] [--out results]
 """
 
 from __future__ import annotations
@@ -25,11 +25,26 @@ def main(argv: list[str] | None = None) -> dict:
     parser.add_argument("--json", default=None)
     a = parser.parse_args(argv)
     data, policy = str(Path(a.out) / "datasets"), str(Path(a.out) / "polish_policy.npz")
-    rec = record_demos.main(["--task", "polish", "--robot", a.robot, "--paths", str(a.paths),
-                             "--episodes", str(a.episodes), "--out", data])
+    rec = record_demos.main(
+        ["--task", "polish", "--robot", a.robot, "--paths", str(a.paths), "--episodes", str(a.episodes), "--out", data]
+    )
     fitted = fit.main(["--task", "polish", "--data", data, "--out", policy])
-    ev = evaluate.main(["--task", "polish", "--policy", policy, "--robot", a.robot, "--paths", str(a.paths),
-                        "--held-out", str(a.held_out), "--plots", a.out])
+    ev = evaluate.main(
+        [
+            "--task",
+            "polish",
+            "--policy",
+            policy,
+            "--robot",
+            a.robot,
+            "--paths",
+            str(a.paths),
+            "--held-out",
+            str(a.held_out),
+            "--plots",
+            a.out,
+        ]
+    )
     figures = {"record": rec, "fit": fitted, "evaluate": ev}
     write_json(a.json, figures)
     return figures

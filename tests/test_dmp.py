@@ -6,7 +6,11 @@ import numpy as np
 import pytest
 
 import policies
-from policies.dmp import CartesianDMP, quat_conj, quat_exp, quat_log, quat_mul
+from policies.dmp import CartesianDMP
+from policies.quaternion import conjugate as quat_conj
+from policies.quaternion import exp as quat_exp
+from policies.quaternion import log as quat_log
+from policies.quaternion import multiply as quat_mul
 
 DT = 0.002
 T = 1001

@@ -47,8 +47,12 @@ def test_sb3_check_env():
 
 
 def _rollout(seed: int, steps: int = 30, robot: str = "jaco"):
-    env = gym.make("force_envs/Polish-v0", robot=robot, ft_noise=force_envs.ft_sensor.FTNoise(
-        noise_std=(0.1,) * 6, bias_std=(0.2,) * 6, lowpass_hz=20.0), randomize_joints=True)
+    env = gym.make(
+        "force_envs/Polish-v0",
+        robot=robot,
+        ft_noise=force_envs.ft_sensor.FTNoise(noise_std=(0.1,) * 6, bias_std=(0.2,) * 6, lowpass_hz=20.0),
+        randomize_joints=True,
+    )
     obs, _ = env.reset(seed=seed)
     rng = np.random.default_rng(123)
     out = [obs]
@@ -76,8 +80,9 @@ def test_static_push_reads_10N_and_zero_in_free_space(robot):
     for _ in range(125):
         obs = env.step(hold)[0]
     assert np.all(np.abs(obs["wrench"]) < 0.05), obs["wrench"]
-    push = Impedance.pack(ImpedanceCommand(
-        pos=start, quat=DOWN, stiffness_pos=[1000, 1000, 0.0], wrench=[0, 0, -10.0, 0, 0, 0]))
+    push = Impedance.pack(
+        ImpedanceCommand(pos=start, quat=DOWN, stiffness_pos=[1000, 1000, 0.0], wrench=[0, 0, -10.0, 0, 0, 0])
+    )
     readings = []
     for _ in range(500):
         obs = env.step(push)[0]

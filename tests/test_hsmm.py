@@ -8,13 +8,13 @@ from scipy.optimize import linear_sum_assignment
 from scipy.stats import multivariate_normal
 
 import policies
+from policies import quaternion
 from policies.hsmm import (
     BeliefRegressor,
     HiddenSemiMarkovModel,
     HSMMForwardFilter,
     fit_hsmm,
     integrate_pose,
-    quat_multiply,
 )
 
 POSE, TWIST, FORCE = (0, 1), (2, 3), (4,)
@@ -251,10 +251,10 @@ def test_integrate_pose_follows_constant_twist():
     x, q = np.zeros(3), np.array([np.cos(0.3), np.sin(0.3), 0.0, 0.0])  # start rotated about x
     q0 = q.copy()
     for _ in range(n):
-        qdot = 0.5 * quat_multiply(np.r_[0.0, omega], q)  # world-frame angular velocity
+        qdot = 0.5 * quaternion.multiply(np.r_[0.0, omega], q)  # world-frame angular velocity
         x, q = integrate_pose(x, q, v, qdot, dt)
     angle = 0.5 * n * dt * 0.5
-    expected = quat_multiply(np.array([np.cos(angle), 0.0, 0.0, np.sin(angle)]), q0)
+    expected = quaternion.multiply(np.array([np.cos(angle), 0.0, 0.0, np.sin(angle)]), q0)
     np.testing.assert_allclose(x, n * dt * v, atol=1e-12)
     np.testing.assert_allclose(q, expected, atol=1e-9)
     assert np.linalg.norm(q) == pytest.approx(1.0)

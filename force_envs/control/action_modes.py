@@ -136,9 +136,7 @@ class ActionMode(ABC):
         lim = self.limits
         conj = np.array([from_quat[0], -from_quat[1], -from_quat[2], -from_quat[3]])
         rot = quat_to_rotvec(quat_mul(to_quat, conj))
-        a = np.concatenate(
-            [(to_pos - from_pos) / (lim.max_speed * self.dt), rot / (lim.max_angular_speed * self.dt)]
-        )
+        a = np.concatenate([(to_pos - from_pos) / (lim.max_speed * self.dt), rot / (lim.max_angular_speed * self.dt)])
         return np.clip(a, -1.0, 1.0)
 
 

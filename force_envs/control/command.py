@@ -63,7 +63,6 @@ class ImpedanceCommand:
         if not (finite and np.isfinite(self.stiffness_pos).all() and np.isfinite(self.stiffness_rot).all()):
             raise ValueError(f"impedance command must be finite, got {self}")
 
-
     @classmethod
     def trusted(
         cls,

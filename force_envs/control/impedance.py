@@ -21,9 +21,9 @@ damps the absolute velocity (-kv v); the controller adds kv v_d along the stiffn
 with v_d the target's velocity over the last control step, so the law is the impedance D (v_d - v) of
 :class:`ImpedanceCommand`. Without it a stiff servo lags a moving target: replaying a taught polishing stroke at
 200 kN/m pressed 0.7 N harder than the teaching (the normal velocity on the slopes is ~6 mm/s, kv ~1200 N s/m).
-Damping is kv = 2 zeta sqrt(max(k, k_floor) m_eff) per axis, with m_eff the apparent mass (or inertia) of the arm at the TCP
-along that axis, from the operational-space inertia (J M^-1 J^T)^-1 at the current configuration. The floor k_floor
-keeps a compliant (k = 0) arm damped, which kinesthetic mode needs to be stable.
+Damping is kv = 2 zeta sqrt(max(k, k_floor) m_eff) per axis, with m_eff the apparent mass (or inertia) of the arm
+at the TCP along that axis, from the operational-space inertia (J M^-1 J^T)^-1 at the current configuration.
+The floor k_floor keeps a compliant (k = 0) arm damped, which kinesthetic mode needs to be stable.
 """
 
 from __future__ import annotations
@@ -64,16 +64,27 @@ def add_impedance_actuators(spec: mujoco.MjSpec, setpoint_tau: float) -> None:
         gear = np.zeros(6)
         gear[k] = 1.0
         spec.add_actuator(
-            name=f"imp_pos{k}", trntype=site, target=TCP_SITE, refsite=STIFFNESS_FRAME_BODY, gear=gear,
-            dyntype=mujoco.mjtDyn.mjDYN_FILTEREXACT, dynprm=[setpoint_tau] + [0] * 9,
-            gaintype=mujoco.mjtGain.mjGAIN_FIXED, biastype=mujoco.mjtBias.mjBIAS_AFFINE,
+            name=f"imp_pos{k}",
+            trntype=site,
+            target=TCP_SITE,
+            refsite=STIFFNESS_FRAME_BODY,
+            gear=gear,
+            dyntype=mujoco.mjtDyn.mjDYN_FILTEREXACT,
+            dynprm=[setpoint_tau] + [0] * 9,
+            gaintype=mujoco.mjtGain.mjGAIN_FIXED,
+            biastype=mujoco.mjtBias.mjBIAS_AFFINE,
         )
     for k in range(3):
         gear = np.zeros(6)
         gear[3 + k] = 1.0
         spec.add_actuator(
-            name=f"imp_rot{k}", trntype=site, target=TCP_SITE, refsite=TARGET_ROT_BODY, gear=gear,
-            gaintype=mujoco.mjtGain.mjGAIN_FIXED, biastype=mujoco.mjtBias.mjBIAS_AFFINE,
+            name=f"imp_rot{k}",
+            trntype=site,
+            target=TCP_SITE,
+            refsite=TARGET_ROT_BODY,
+            gear=gear,
+            gaintype=mujoco.mjtGain.mjGAIN_FIXED,
+            biastype=mujoco.mjtBias.mjBIAS_AFFINE,
         )
     for prefix, target in (("imp_ff", TCP_SITE), ("hand", FLANGE_SITE)):
         for k in range(6):

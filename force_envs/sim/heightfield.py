@@ -79,7 +79,9 @@ class Workpiece:
         hfield.userdata = (h / max(top, 1e-6)).ravel().tolist()
         body = spec.worldbody.add_body(name=name, pos=(*self.center, self.base_height))
         geom = body.add_geom(
-            name=f"{name}_geom", type=mujoco.mjtGeom.mjGEOM_HFIELD, hfieldname=f"{name}_hfield",
+            name=f"{name}_geom",
+            type=mujoco.mjtGeom.mjGEOM_HFIELD,
+            hfieldname=f"{name}_hfield",
             rgba=(0.72, 0.74, 0.78, 1),
         )
         set_contact(geom, WORKPIECE)

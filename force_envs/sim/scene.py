@@ -59,7 +59,10 @@ def build_scene(
     world.add_light(pos=(0.3, -0.6, 1.6), dir=(0, 0.4, -1), diffuse=(0.8, 0.8, 0.8))
     world.add_light(pos=(0.6, 0.6, 1.6), dir=(-0.2, -0.4, -1), diffuse=(0.4, 0.4, 0.4))
     table = world.add_geom(
-        name="table", type=mujoco.mjtGeom.mjGEOM_BOX, size=(0.6, 0.7, 0.02), pos=(0.35, 0.0, TABLE_TOP_Z - 0.02),
+        name="table",
+        type=mujoco.mjtGeom.mjGEOM_BOX,
+        size=(0.6, 0.7, 0.02),
+        pos=(0.35, 0.0, TABLE_TOP_Z - 0.02),
         rgba=(0.55, 0.45, 0.35, 1),
     )
     set_contact(table, RIGID_FIXTURE)

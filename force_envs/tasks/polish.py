@@ -248,8 +248,15 @@ class PolishTask(Task):
 
     def episode_metrics(self) -> dict[str, Any]:
         if not self._log:
-            return {"force_in_band": 0.0, "force_rmse": float("nan"), "path_error": float("nan"),
-                    "progress": 0.0, "contact_fraction": 0.0, "mean_force": 0.0, "is_success": False}
+            return {
+                "force_in_band": 0.0,
+                "force_rmse": float("nan"),
+                "path_error": float("nan"),
+                "progress": 0.0,
+                "contact_fraction": 0.0,
+                "mean_force": 0.0,
+                "is_success": False,
+            }
         log = np.asarray(self._log)
         in_band = self._in_band()
         return {
