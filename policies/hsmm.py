@@ -397,14 +397,20 @@ def _forward_backward(chain: _Chain, logb: np.ndarray, index: int, smooth: bool 
     if not smooth:
         return _Posteriors(log_likelihood)
 
-    b_scaled = b / scale[:, None]
+    b_scaled = np.minimum(b / scale[:, None], 1e100)
     beta = np.empty((T, n, D))
     beta[-1] = end * (chain.final / norm)[:, None]
     # start[t, j] = b_{t+1}(j) beta_{t+1}(j, 1) / c_{t+1}: value of starting j at t + 1 (0 at the last tick);
     # leave[t, i] = sum_j a_ij start[t, j]: value of ending a segment of i at t (end weight at the last tick).
+    # Emissions are divided by the forward scale c_{t+1}, so the entries the forward pass supports are O(1). With
+    # very peaked emissions c_{t+1} reaches 1e-300 and states the forward pass cannot reach get b / c ~ 1e300:
+    # the textbook recursion overflowed on 10 x 1500-tick 19-D demos with 1 % noise. Those entries are clipped
+    # (they only meet alpha ~ 1 / (b / c) in any posterior), beta_t is renormalised to max 1 every tick and each
+    # posterior of tick t is divided by z_t = sum alpha_t beta_t taken before that renormalisation.
     start = np.zeros((T, n))
     leave = np.empty((T, n))
     leave[-1] = chain.final / norm
+    z = np.ones(T)
     for t in range(T - 2, -1, -1):
         w = beta[t + 1] * b_scaled[t + 1][:, None]
         start[t] = w[:, 0]
@@ -413,13 +419,21 @@ def _forward_backward(chain: _Chain, logb: np.ndarray, index: int, smooth: bool 
         np.multiply(cont[:, :-1], w[:, 1:], out=bt[:, :-1])
         bt[:, -1] = 0.0
         bt += end * leave[t][:, None]
-    occupancy = np.einsum("tiu,tiu->ti", alpha, beta)
+        z[t] = np.einsum("iu,iu->", alpha[t], bt)
+        if not (np.isfinite(z[t]) and z[t] > 0.0):
+            raise ValueError(f"demos[{index}]: backward pass lost all probability at tick {t}")
+        peak = bt.max()
+        bt /= peak
+        z[t] /= peak
+        start[t] /= peak
+        leave[t] /= peak
+    occupancy = np.einsum("tiu,tiu->ti", alpha, beta) / z[:, None]
     return _Posteriors(
         log_likelihood,
         occupancy=occupancy,
         starts=occupancy[0],
-        transitions=A * (ends.T @ start),
-        durations=end * np.einsum("tiu,ti->iu", alpha, leave),
+        transitions=A * (ends.T @ (start / z[:, None])),
+        durations=end * np.einsum("tiu,ti->iu", alpha, leave / z[:, None]),
     )
 
 

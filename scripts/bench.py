@@ -1,6 +1,7 @@
 """Speed figures: env steps per second, simulated seconds per wall second, and the ratio to raw ``mj_step``.
 
     python scripts/bench.py --task polish [--steps 2000] [--json out.json]
+    python scripts/bench.py --section lfd      # per-step and fit times of the LfD models (policies.benchmark)
 
 For each robot (Jaco, floating) and control rate, the env runs a polishing stroke in contact (impedance mode,
 ~11 N while sliding along the path). "raw" is the time spent inside ``mj_step`` during that same run (same model,
@@ -86,9 +87,19 @@ def bench_polish(robot: str, control_hz: float, steps: int) -> dict:
 def main(argv: list[str] | None = None) -> dict:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--task", choices=("polish",), default="polish")
+    parser.add_argument("--section", choices=("env", "lfd"), default="env")
     parser.add_argument("--steps", type=int, default=2000)
     parser.add_argument("--json", default=None)
     args = parser.parse_args(argv)
+    if args.section == "lfd":
+        from policies.benchmark import lfd_timings
+
+        timings = lfd_timings()
+        for key, value in timings.items():
+            unit = "us per step" if key.endswith("_us") else "s"
+            print(f"{key:28s} {value:10.2f} {unit}")
+        write_json(args.json, {"section": "lfd", "timings": timings})
+        return timings
     rows = [bench_polish(r, hz, args.steps) for r in ("jaco", "floating") for hz in (20.0, 125.0)]
     print(
         f"{'robot':9s} {'Hz':>5s} {'env steps/s':>12s} {'sim s/wall s':>13s} {'raw sim s/s':>12s} {'ratio':>6s}"
