@@ -28,8 +28,10 @@ from force_envs.tasks.polish import sensed_normal_force, tool_quat
 
 #: Teaching and replay rate (Hz): seed 000 records at 125 Hz.
 RATE_HZ = 125.0
-#: Stiffness (N/m, N m/rad) of the replay servo: stiff, like the UR's position control in the paper.
-REPLAY_STIFFNESS = 200000.0
+#: Stiffness (N/m, N m/rad) of the replay servo: stiff, like the UR's position control in the paper. In series with
+#: the 2000 N/m pad, 50 kN/m replays a taught stroke 0.43 N (4 %) softer than taught, rms 0.44 N; 200 kN/m pressed
+#: 0.47 N harder with rms 0.79 N (measured on the Jaco, path 10 deg, seed 6), so the stiffer servo is not better.
+REPLAY_STIFFNESS = 50000.0
 REPLAY_ROT_STIFFNESS = 60.0
 CONTACT_THRESHOLD = 0.5  # N, what the person feels as "touching"
 

@@ -3,7 +3,7 @@
 Importing the package registers every saveable model class, so :func:`load` can read any model file.
 """
 
-from policies import contact_stiffness, dmp, dtw, gmr, hsmm, pd_mixture  # noqa: F401  (registration)
+from policies import contact_stiffness, cusum, dmp, dtw, gmr, hsmm, normal_estimator, pd_mixture, polish, skill_tree  # noqa: F401,E501  (registration)
 from policies.serialization import load, save
 
 __all__ = ["load", "save"]

@@ -134,3 +134,22 @@ def test_render_rgb_array():
     env.reset(seed=0)
     frame = env.render()
     assert frame.shape == (48, 64, 3) and frame.dtype == np.uint8 and frame.std() > 0
+
+
+def test_collision_surface_matches_the_analytic_workpiece():
+    """Rays onto the height field land on the analytic surface (paths, normals and F* are defined on it)."""
+    import mujoco
+
+    env = gym.make("force_envs/Polish-v0", robot="floating")
+    env.reset(seed=0)
+    m, d = env.unwrapped.model, env.unwrapped.data
+    wp, gid = env.unwrapped.task.workpiece, m.geom("workpiece_geom").id
+    rng = np.random.default_rng(0)
+    errors = []
+    for _ in range(100):
+        xy = np.asarray(wp.center) + rng.uniform(-0.18, 0.18, 2)
+        hit = np.array([-1], dtype=np.int32)
+        dist = mujoco.mj_ray(m, d, np.r_[xy, 0.1], np.array([0.0, 0.0, -1.0]), None, 1, -1, hit)  # below the tool
+        assert hit[0] == gid
+        errors.append(0.1 - dist - wp.surface_z(xy))
+    assert np.max(np.abs(errors)) < 5e-4  # facets of the 10 mm grid: ~0.13 mm sag

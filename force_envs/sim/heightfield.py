@@ -72,12 +72,17 @@ class Workpiece:
         g = np.linspace(-half, half, n)
         u, v = np.meshgrid(g, g)  # row index runs along v (y), column along u (x), as MuJoCo's hfield
         h = self.height(u, v)[0]
-        top = float(h.max())
         if h.min() < 0:
             raise ValueError("workpiece height function must be >= 0 over the footprint")
-        hfield = spec.add_hfield(name=f"{name}_hfield", size=(half, half, max(top, 1e-6), 0.02), nrow=n, ncol=n)
-        hfield.userdata = (h / max(top, 1e-6)).ravel().tolist()
-        body = spec.worldbody.add_body(name=name, pos=(*self.center, self.base_height))
+        # MuJoCo rescales height-field data to [0, 1] (its lowest sample becomes the base of the elevation range),
+        # so pass it normalised that way and lift the body by the lowest height: the collision surface then sits
+        # exactly on the analytic one. (Passing h / max(h) lowered the surface by up to 7.7 mm and made its slopes
+        # 16 % steeper than the analytic normals.) The base box below the elevation range is ``h_min + 0.02`` m.
+        low, span = float(h.min()), max(float(h.max() - h.min()), 1e-6)
+        base = low + 0.02
+        hfield = spec.add_hfield(name=f"{name}_hfield", size=(half, half, span, base), nrow=n, ncol=n)
+        hfield.userdata = ((h - low) / span).ravel().tolist()
+        body = spec.worldbody.add_body(name=name, pos=(*self.center, self.base_height + low))
         geom = body.add_geom(
             name=f"{name}_geom",
             type=mujoco.mjtGeom.mjGEOM_HFIELD,
