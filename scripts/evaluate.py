@@ -1,6 +1,6 @@
 """Evaluate the seed 000 polishing policy on held-out paths, beside the constant-force baseline and the teacher.
 
-    python scripts/evaluate.py --task polish --policy results/polish_policy.npz --paths 8 --plots results
+    python scripts/evaluate.py --task polish --policy results/polish_policy.npz --paths 18 --plots results
 
 Held-out paths lie halfway between the ``--paths`` demonstrated ones. Metrics come from the simulator's true contact
 force (never shown to the policies): force in band (|F_n - F*| <= 1.5 N), force RMSE against F*, and, as the paper
@@ -71,6 +71,11 @@ def _summary(info: dict, trace: np.ndarray) -> dict:
     return out
 
 
+def _mean(values: list[float]) -> float:
+    finite = [float(v) for v in values if np.isfinite(v)]
+    return float(np.mean(finite)) if finite else float("nan")
+
+
 def plots(folder: str, lfd_trace: np.ndarray, policy) -> list[str]:
     os.environ.setdefault("MPLBACKEND", "Agg")
     import matplotlib.pyplot as plt
@@ -121,8 +126,8 @@ def main(argv: list[str] | None = None) -> dict:
     parser.add_argument("--task", choices=("polish",), default="polish")
     parser.add_argument("--policy", default="results/polish_policy.npz")
     parser.add_argument("--robot", choices=("jaco", "floating"), default="jaco")
-    parser.add_argument("--paths", type=int, default=8, help="demonstrated paths; held-out ones lie halfway")
-    parser.add_argument("--held-out", type=int, default=4, help="how many held-out paths to run")
+    parser.add_argument("--paths", type=int, default=18, help="demonstrated paths; held-out ones lie halfway")
+    parser.add_argument("--held-out", type=int, default=6, help="how many held-out paths to run")
     parser.add_argument("--seed", type=int, default=100)
     parser.add_argument("--plots", default="results")
     parser.add_argument("--json", default=None)
@@ -138,7 +143,7 @@ def main(argv: list[str] | None = None) -> dict:
         rows["constant"].append(run_policy(env, baseline, a, args.seed + i))
         rows["teacher"].append(run_teacher(a, args.seed + i, args.robot))
     keys = ("in_3sigma_band", "force_in_band", "force_rmse", "progress", "is_success")
-    table = {name: {k: float(np.nanmean([r[k] for r in rs])) for k in keys} for name, rs in rows.items()}
+    table = {name: {k: _mean([r[k] for r in rs]) for k in keys} for name, rs in rows.items()}
     print(f"held-out paths (deg): {[round(a, 1) for a in angles]}   robot: {args.robot}")
     print(
         f"{'':18s} {'in 3-sigma band':>15s} {'F in +-1.5 N':>12s} {'F RMSE (N)':>10s} {'progress':>8s} {'success':>7s}"

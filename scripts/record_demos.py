@@ -1,6 +1,6 @@
 """Record scripted-human teacher demonstrations to a Minari dataset.
 
-    python scripts/record_demos.py --task polish --paths 8 --episodes 5 --robot jaco --out datasets
+    python scripts/record_demos.py --task polish --paths 18 --episodes 5 --robot jaco --out datasets
 
 ``--episodes`` is the number of demonstrations per path (seed 000 uses 5); ``--paths`` paths are spread evenly over
 360 degrees starting at 0 (seed 000 uses 36, 10 degrees apart). Prints teacher success and episode lengths.
@@ -29,7 +29,7 @@ def main(argv: list[str] | None = None) -> dict:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--task", choices=sorted(DATASET_IDS), default="polish")
     parser.add_argument("--robot", choices=("jaco", "floating"), default="jaco")
-    parser.add_argument("--paths", type=int, default=8, help="number of demonstrated paths (seed 000: 36)")
+    parser.add_argument("--paths", type=int, default=18, help="number of demonstrated paths (seed 000: 36)")
     parser.add_argument("--episodes", type=int, default=5, help="demonstrations per path (seed 000: 5)")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--out", default="datasets", help="datasets root folder (like MINARI_DATASETS_PATH)")

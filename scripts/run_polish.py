@@ -18,9 +18,9 @@ from scripts._common import write_json  # noqa: E402
 def main(argv: list[str] | None = None) -> dict:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--robot", choices=("jaco", "floating"), default="jaco")
-    parser.add_argument("--paths", type=int, default=8)
+    parser.add_argument("--paths", type=int, default=18)
     parser.add_argument("--episodes", type=int, default=5)
-    parser.add_argument("--held-out", type=int, default=4)
+    parser.add_argument("--held-out", type=int, default=6)
     parser.add_argument("--out", default="results")
     parser.add_argument("--json", default=None)
     a = parser.parse_args(argv)
