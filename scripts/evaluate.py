@@ -11,7 +11,6 @@ figures of seed 000 Fig. 12b (force tracking with the 3-sigma band) and Fig. 10b
 from __future__ import annotations
 
 import argparse
-import os
 import sys
 from pathlib import Path
 
@@ -23,6 +22,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 import force_envs  # noqa: E402,F401
 import policies  # noqa: E402
 from demos.polish_teacher import RATE_HZ, PolishTeacherParams, replay_actions, teach  # noqa: E402
+from scripts import polish_figures as figures  # noqa: E402
 from scripts._common import write_json  # noqa: E402
 
 PAPER = {"in_3sigma_band": 0.903, "force_rmse": 1.58}
@@ -76,51 +76,6 @@ def _mean(values: list[float]) -> float:
     return float(np.mean(finite)) if finite else float("nan")
 
 
-def plots(folder: str, lfd_trace: np.ndarray, policy) -> list[str]:
-    os.environ.setdefault("MPLBACKEND", "Agg")
-    import matplotlib.pyplot as plt
-
-    from force_envs.tasks.polish import WORKPIECE
-
-    Path(folder).mkdir(parents=True, exist_ok=True)
-    files = []
-    t, f, f_star, f_hat, sigma = lfd_trace.T
-    fig, ax = plt.subplots(figsize=(7, 3.5))
-    ax.fill_between(t, f_hat - 3 * sigma, f_hat + 3 * sigma, color="tab:blue", alpha=0.25, label="3-sigma band")
-    ax.plot(t, f_hat, "k", lw=1.5, label="planned F_hat")
-    ax.plot(t, f, "r", lw=1, label="contact force (LfD policy)")
-    ax.plot(t, f_star, "g--", lw=1, label="worker's F*")
-    ax.set(
-        xlabel="time (s)", ylabel="normal force (N)", title="Force tracking on a held-out path (cf. seed 000 Fig. 12b)"
-    )
-    ax.legend(fontsize=8)
-    files.append(str(Path(folder) / "polish_force_tracking.png"))
-    fig.tight_layout()
-    fig.savefig(files[-1], dpi=120)
-    plt.close(fig)
-
-    g = np.linspace(-0.17, 0.17, 60)
-    xx, yy = np.meshgrid(g + WORKPIECE.center[0], g + WORKPIECE.center[1])
-    xy = np.column_stack([xx.ravel(), yy.ravel()])
-    inside = np.hypot(*(xy - WORKPIECE.center).T) <= 0.17
-    pred = policy.surface_map.predict(xy)
-    learned = np.where(inside, np.asarray(pred)[:, 1], np.nan).reshape(xx.shape)
-    from force_envs.tasks.polish import force_target
-
-    truth = np.where(inside, force_target(WORKPIECE, xy), np.nan).reshape(xx.shape)
-    fig, axes = plt.subplots(1, 2, figsize=(9, 4))
-    for ax, img, title in ((axes[0], learned, "GP force map F_hat (N)"), (axes[1], truth, "worker's F* (hidden)")):
-        im = ax.pcolormesh(xx, yy, img, shading="auto", vmin=np.nanmin(truth), vmax=np.nanmax(truth))
-        ax.set(title=title, xlabel="x (m)", ylabel="y (m)", aspect="equal")
-        fig.colorbar(im, ax=ax)
-    fig.suptitle("Force map over the surface (cf. seed 000 Fig. 10b)")
-    files.append(str(Path(folder) / "polish_force_map.png"))
-    fig.tight_layout()
-    fig.savefig(files[-1], dpi=120)
-    plt.close(fig)
-    return files
-
-
 def main(argv: list[str] | None = None) -> dict:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--task", choices=("polish",), default="polish")
@@ -157,11 +112,16 @@ def main(argv: list[str] | None = None) -> dict:
             f"{label:18s} {band:>15s} {100 * r['force_in_band']:11.1f}% {r['force_rmse']:10.2f} "
             f"{r['progress']:8.2f} {100 * r['is_success']:6.0f}%"
         )
-    files = plots(args.plots, rows["lfd"][0]["trace"], policy) if len(rows["lfd"][0]["trace"]) else []
+    files = []
+    if len(rows["lfd"][0]["trace"]):
+        files = [
+            figures.force_tracking(rows["lfd"][0]["trace"], Path(args.plots) / "polish_force_tracking.png"),
+            figures.force_map(policy, Path(args.plots) / "polish_force_map.png"),
+        ]
     print("plots:", ", ".join(files))
-    figures = {"angles": angles, "robot": args.robot, "paper": PAPER, "table": table, "plots": files}
-    write_json(args.json, figures)
-    return figures
+    out = {"angles": angles, "robot": args.robot, "paper": PAPER, "table": table, "plots": files}
+    write_json(args.json, out)
+    return out
 
 
 if __name__ == "__main__":

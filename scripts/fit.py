@@ -15,6 +15,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 import policies  # noqa: E402
 from demos.recorder import load_dataset  # noqa: E402
 from policies.polish import demos_from_episodes, fit_polish_policy  # noqa: E402
+from scripts import polish_figures  # noqa: E402
 from scripts._common import write_json  # noqa: E402
 from scripts.record_demos import DATASET_IDS  # noqa: E402
 
@@ -32,12 +33,15 @@ def main(argv: list[str] | None = None) -> dict:
     parser.add_argument("--task", choices=sorted(DATASET_IDS), default="polish")
     parser.add_argument("--data", default="datasets")
     parser.add_argument("--out", default="results/polish_policy.npz")
+    parser.add_argument("--plots", default="results", help="folder for the Fig. 9 plot (GMM/GMR of one path)")
     parser.add_argument("--json", default=None)
     args = parser.parse_args(argv)
     t0 = time.perf_counter()
     policy, fitted, n = fit(args.task, args.data)
     path = policies.save(policy, args.out)
+    plot = polish_figures.gmm_gmr(fitted.path_models[0], Path(args.plots) / "polish_gmm_gmr.png")
     figures = {
+        "plot": plot,
         "demos": n,
         "paths": len(fitted.path_models),
         "fit_s": time.perf_counter() - t0,

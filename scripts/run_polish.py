@@ -28,7 +28,7 @@ def main(argv: list[str] | None = None) -> dict:
     rec = record_demos.main(
         ["--task", "polish", "--robot", a.robot, "--paths", str(a.paths), "--episodes", str(a.episodes), "--out", data]
     )
-    fitted = fit.main(["--task", "polish", "--data", data, "--out", policy])
+    fitted = fit.main(["--task", "polish", "--data", data, "--out", policy, "--plots", a.out])
     ev = evaluate.main(
         [
             "--task",
