@@ -89,6 +89,7 @@ from threadpoolctl import threadpool_limits
 
 from force_envs.control.action_modes import Impedance
 from force_envs.control.command import ImpedanceCommand
+from policies import quaternion
 from policies.dtw import align_to_medoid
 from policies.gmr import GaussianMixtureModel, fit_gmm
 from policies.serialization import nest, register, unnest
@@ -166,21 +167,6 @@ def path_key(points: np.ndarray) -> bytes:
     return np.round(np.asarray(points, dtype=float) * 1e6).astype(np.int64).tobytes()
 
 
-def quat_to_matrix(q: np.ndarray) -> np.ndarray:
-    """Rotation matrices ``(..., 3, 3)`` of unit quaternions ``(..., 4)`` (w, x, y, z)."""
-    q = np.asarray(q, dtype=float)
-    q = q / np.linalg.norm(q, axis=-1, keepdims=True)
-    w, x, y, z = np.moveaxis(q, -1, 0)
-    return np.stack(
-        [
-            np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)], axis=-1),
-            np.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)], axis=-1),
-            np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], axis=-1),
-        ],
-        axis=-2,
-    )
-
-
 def sensed_normal_force(wrench: np.ndarray, tcp_quat: np.ndarray, normal: np.ndarray) -> np.ndarray | float:
     """Pressing force ``F_n`` (N) along the outward surface ``normal`` from the sensor-frame wrench.
 
@@ -189,7 +175,7 @@ def sensed_normal_force(wrench: np.ndarray, tcp_quat: np.ndarray, normal: np.nda
     ``-normal`` this is ``-wrench[2]`` (seed 000 eq. 8a with ``S`` selecting the normal); for a tool that does
     not follow the normal it is the normal component still. Batched over leading axes.
     """
-    f = np.einsum("...ij,...j->...i", quat_to_matrix(tcp_quat), np.asarray(wrench, dtype=float)[..., :3])
+    f = np.einsum("...ij,...j->...i", quaternion.to_matrix(tcp_quat), np.asarray(wrench, dtype=float)[..., :3])
     out = np.einsum("...i,...i->...", f, np.asarray(normal, dtype=float))
     return float(out) if np.ndim(out) == 0 else out
 
@@ -310,37 +296,6 @@ class PathGeometry:
         k = np.argmin(dist, axis=1)
         s = self.cum[k] + u[np.arange(len(p2)), k] * self.seg_len[k]
         return s[0] if single else s
-
-
-def frame_quat(z_axis: np.ndarray, x_hint: np.ndarray) -> np.ndarray:
-    """Quaternion (w, x, y, z) of the frame with the given z axis and its x axis as close as possible to ``x_hint``."""
-    z = z_axis / np.linalg.norm(z_axis)
-    x = x_hint - np.dot(x_hint, z) * z
-    nx = np.linalg.norm(x)
-    if nx < 1e-9:  # hint parallel to z: any perpendicular axis
-        x = np.cross(z, [1.0, 0.0, 0.0] if abs(z[0]) < 0.9 else [0.0, 1.0, 0.0])
-        nx = np.linalg.norm(x)
-    x = x / nx
-    return _mat_to_quat(np.column_stack([x, np.cross(z, x), z]))
-
-
-def _mat_to_quat(m: np.ndarray) -> np.ndarray:
-    """Rotation matrix (3, 3) -> unit quaternion (w, x, y, z) with w >= 0 (Shepperd's method)."""
-    tr = m[0, 0] + m[1, 1] + m[2, 2]
-    if tr > 0:
-        r = np.sqrt(1.0 + tr) * 2
-        q = np.array([0.25 * r, (m[2, 1] - m[1, 2]) / r, (m[0, 2] - m[2, 0]) / r, (m[1, 0] - m[0, 1]) / r])
-    elif m[0, 0] > m[1, 1] and m[0, 0] > m[2, 2]:
-        r = np.sqrt(1.0 + m[0, 0] - m[1, 1] - m[2, 2]) * 2
-        q = np.array([(m[2, 1] - m[1, 2]) / r, 0.25 * r, (m[0, 1] + m[1, 0]) / r, (m[0, 2] + m[2, 0]) / r])
-    elif m[1, 1] > m[2, 2]:
-        r = np.sqrt(1.0 + m[1, 1] - m[0, 0] - m[2, 2]) * 2
-        q = np.array([(m[0, 2] - m[2, 0]) / r, (m[0, 1] + m[1, 0]) / r, 0.25 * r, (m[1, 2] + m[2, 1]) / r])
-    else:
-        r = np.sqrt(1.0 + m[2, 2] - m[0, 0] - m[1, 1]) * 2
-        q = np.array([(m[1, 0] - m[0, 1]) / r, (m[0, 2] + m[2, 0]) / r, (m[1, 2] + m[2, 1]) / r, 0.25 * r])
-    q /= np.linalg.norm(q)
-    return q if q[0] >= 0 else -q
 
 
 # ------------------------------------------------------------------------------------------------------------
@@ -729,8 +684,8 @@ class PolishPolicy:
 
     def _action(self, target: np.ndarray, normal: np.ndarray) -> np.ndarray:
         p = self.params
-        surface = frame_quat(-normal, _X_AXIS)  # z into the surface
-        quat = surface if p["orient_to_normal"] else frame_quat(-_Z_AXIS, _X_AXIS)
+        surface = quaternion.frame(-normal, _X_AXIS)  # z into the surface
+        quat = surface if p["orient_to_normal"] else quaternion.frame(-_Z_AXIS, _X_AXIS)
         return Impedance.pack(
             ImpedanceCommand(
                 pos=target, quat=quat,

@@ -7,6 +7,7 @@ a rotation vector r (rad) corresponds to ``exp(r / 2)``. Everything broadcasts o
 from __future__ import annotations
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 
 def _hamilton_table() -> np.ndarray:
@@ -74,3 +75,19 @@ def to_matrix(q: np.ndarray) -> np.ndarray:
         ],
         axis=-2,
     )
+
+
+def from_matrix(m: np.ndarray) -> np.ndarray:
+    """Unit quaternions ``(..., 4)``, w >= 0, of rotation matrices ``(..., 3, 3)`` (scipy's conversion)."""
+    out = Rotation.from_matrix(np.asarray(m, dtype=float)).as_quat(scalar_first=True)
+    return np.where(out[..., :1] < 0, -out, out)
+
+
+def frame(z_axis: np.ndarray, x_hint: np.ndarray) -> np.ndarray:
+    """Quaternion of the frame with the given z axis and its x axis as close as possible to ``x_hint`` (3,)."""
+    z = np.asarray(z_axis, dtype=float) / np.linalg.norm(z_axis)
+    x = np.asarray(x_hint, dtype=float) - np.dot(x_hint, z) * z
+    if np.linalg.norm(x) < 1e-9:  # hint parallel to z: any perpendicular axis
+        x = np.cross(z, [1.0, 0.0, 0.0] if abs(z[0]) < 0.9 else [0.0, 1.0, 0.0])
+    x = x / np.linalg.norm(x)
+    return from_matrix(np.column_stack([x, np.cross(z, x), z]))

@@ -8,7 +8,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from policies import load, save
+from policies import load, quaternion, save
 from policies.polish import (
     APPROACH,
     CONTACT,
@@ -18,9 +18,7 @@ from policies.polish import (
     demos_from_episodes,
     fit_path_model,
     fit_polish_policy,
-    frame_quat,
     group_by_path,
-    quat_to_matrix,
     sensed_normal_force,
 )
 
@@ -233,7 +231,7 @@ def test_demos_from_episodes_keeps_the_in_contact_stroke_and_ignores_privileged_
 def test_sensed_normal_force_is_minus_wrench_z_with_the_tool_along_the_normal():
     n = np.array([0.3, -0.2, 0.93])
     n /= np.linalg.norm(n)
-    q = frame_quat(-n, np.array([1.0, 0.0, 0.0]))
+    q = quaternion.frame(-n, np.array([1.0, 0.0, 0.0]))
     w = np.array([0.4, -0.3, -7.5, 0.0, 0.0, 0.0])
     assert sensed_normal_force(w, q, n) == pytest.approx(7.5)
 
@@ -254,7 +252,7 @@ def test_controller_on_a_spring_surface_tracks_the_force_and_the_path():
         depth = max(0.0, float(np.dot(geom_p - tcp, geom_n)))
         f = k_surface * depth
         world_force = f * geom_n  # external force on the tool, world frame
-        wrench = np.r_[quat_to_matrix(quat).T @ world_force, np.zeros(3)]  # in the sensor (= TCP) frame
+        wrench = np.r_[quaternion.to_matrix(quat).T @ world_force, np.zeros(3)]  # in the sensor (= TCP) frame
         obs = {"time": np.array([k * dt]), "tcp_pos": tcp, "tcp_quat": quat, "wrench": wrench,
                "path_points": pts, "path_normals": normals}
         action, state = policy.predict(obs, state)
@@ -306,19 +304,3 @@ def test_constant_force_on_polish_env_tracks_the_force():
     assert np.sqrt(np.mean((late - 9.0) ** 2)) < 0.6
     assert np.mean(np.abs(late - 9.0) <= 1.5) > 0.97
     assert state.s > 0.05
-
-
-def test_frame_quaternions_round_trip():
-    from scipy.spatial.transform import Rotation
-
-    from policies.polish import _mat_to_quat
-
-    for R in Rotation.random(200, random_state=0).as_matrix():
-        q = _mat_to_quat(R)
-        assert q[0] >= 0
-        np.testing.assert_allclose(quat_to_matrix(q), R, atol=1e-9)
-    for z in ([0.0, 0.0, -1.0], [0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.3, -0.2, -0.9]):
-        z = np.asarray(z) / np.linalg.norm(z)
-        M = quat_to_matrix(frame_quat(z, np.array([1.0, 0.0, 0.0])))
-        np.testing.assert_allclose(M[:, 2], z, atol=1e-12)
-        assert M[0, 0] >= -1e-12  # x axis as close to the hint as possible
