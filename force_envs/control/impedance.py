@@ -60,32 +60,26 @@ def add_impedance_actuators(spec: mujoco.MjSpec, setpoint_tau: float) -> None:
     world.add_body(name=TARGET_ROT_BODY, mocap=True).add_site(name=TARGET_ROT_BODY, group=5)
     spec.body(FLANGE).add_site(name=FLANGE_SITE, group=5)
     site = mujoco.mjtTrn.mjTRN_SITE
-    for k in range(3):
-        gear = np.zeros(6)
-        gear[k] = 1.0
-        spec.add_actuator(
-            name=f"imp_pos{k}",
-            trntype=site,
-            target=TCP_SITE,
-            refsite=STIFFNESS_FRAME_BODY,
-            gear=gear,
-            dyntype=mujoco.mjtDyn.mjDYN_FILTEREXACT,
-            dynprm=[setpoint_tau] + [0] * 9,
-            gaintype=mujoco.mjtGain.mjGAIN_FIXED,
-            biastype=mujoco.mjtBias.mjBIAS_AFFINE,
-        )
-    for k in range(3):
-        gear = np.zeros(6)
-        gear[3 + k] = 1.0
-        spec.add_actuator(
-            name=f"imp_rot{k}",
-            trntype=site,
-            target=TCP_SITE,
-            refsite=TARGET_ROT_BODY,
-            gear=gear,
-            gaintype=mujoco.mjtGain.mjGAIN_FIXED,
-            biastype=mujoco.mjtBias.mjBIAS_AFFINE,
-        )
+    servos = (
+        # name, first gear index, reference frame, set-point dynamics (translation filtered, rotation direct)
+        ("imp_pos", 0, STIFFNESS_FRAME_BODY, mujoco.mjtDyn.mjDYN_FILTEREXACT),
+        ("imp_rot", 3, TARGET_ROT_BODY, mujoco.mjtDyn.mjDYN_NONE),
+    )
+    for name, first, refsite, dyntype in servos:
+        for k in range(3):
+            gear = np.zeros(6)
+            gear[first + k] = 1.0
+            spec.add_actuator(
+                name=f"{name}{k}",
+                trntype=site,
+                target=TCP_SITE,
+                refsite=refsite,
+                gear=gear,
+                dyntype=dyntype,
+                dynprm=[setpoint_tau] + [0] * 9,
+                gaintype=mujoco.mjtGain.mjGAIN_FIXED,
+                biastype=mujoco.mjtBias.mjBIAS_AFFINE,
+            )
     for prefix, target in (("imp_ff", TCP_SITE), ("hand", FLANGE_SITE)):
         for k in range(6):
             gear = np.zeros(6)
