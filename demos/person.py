@@ -18,7 +18,7 @@ class HandParams:
     """Impedance of a person's arm holding the robot (mid-range values from human-arm stiffness studies)."""
 
     stiffness: float = 400.0  # N/m
-    damping: float = 40.0  # N s/m
+    damping: float = 80.0  # N s/m: co-contracted for a precise task
     rot_stiffness: float = 4.0  # N m/rad
     rot_damping: float = 0.3  # N m s/rad
 

@@ -43,7 +43,7 @@ class PolishTeacherParams:
     speed: float = 0.03
     approach_speed: float = 0.02
     settle_time: float = 0.4  # s: a person presses for a moment before sliding off
-    ramp_time: float = 0.3  # s: and builds up the push over this time
+    ramp_time: float = 0.15  # s: and builds up the push over this time
     force_kp: float = 0.3  # extra push per N of error
     force_ki: float = 2.0  # per N s
     hand: HandParams = HandParams()
