@@ -143,7 +143,7 @@ def write_dataset(
     """
     import minari
 
-    root = Path(root)
+    root = Path(root).resolve()  # minari mis-joins relative dataset folders
     root.mkdir(parents=True, exist_ok=True)
     final = root / dataset_id
     if final.exists() and not overwrite:
@@ -180,7 +180,7 @@ def load_dataset(dataset_id: str, root: str | os.PathLike[str]):
     """``minari.load_dataset`` with ``root`` as the datasets folder; a clear error if it is missing or broken."""
     import minari
 
-    root = Path(root)
+    root = Path(root).resolve()  # minari mis-joins relative dataset folders
     if not (root / dataset_id).is_dir():
         raise FileNotFoundError(f"no dataset {dataset_id} under {root}; record it with scripts/record_demos.py")
     with _datasets_root(root):

@@ -71,3 +71,11 @@ def test_privileged_env_cannot_be_recorded(tmp_path):
     env = gym.make("force_envs/Polish-v0", robot="floating", control="impedance", privileged=True)
     with pytest.raises(ValueError, match="privileged"):
         write_dataset(env, lambda e: None, DATASET, tmp_path, description="x")
+
+
+def test_relative_dataset_root(tmp_path, monkeypatch):
+    """A relative root (the README's `results/datasets`) works: minari mis-joins relative folders."""
+    monkeypatch.chdir(tmp_path)
+    run, env, _ = record_polish_demos("floating", [0.0], 1, seed=4)
+    ds = write_dataset(env, run, DATASET, "rel/datasets", description="test")
+    assert ds.total_episodes == 1 and load_dataset(DATASET, "rel/datasets").total_episodes == 1
