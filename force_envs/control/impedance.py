@@ -115,11 +115,10 @@ class ImpedanceController:
         self._ff = np.array([aid(f"imp_ff{k}") for k in range(6)])
         self._hand = np.array([aid(f"hand{k}") for k in range(6)])
         adr = model.actuator_ctrladr
-        self._pos_sl = _as_slice(self._pos)
-        self._rot_sl = _as_slice(self._rot)
-        self._pos_ctrl = adr[self._pos]
-        self._ff_ctrl = adr[self._ff]
-        self._hand_ctrl = adr[self._hand]
+        self._servos = _as_slice(np.concatenate([self._pos, self._rot]))
+        self._pos_ctrl = _as_slice(adr[self._pos])
+        self._ff_ctrl = _as_slice(adr[self._ff])
+        self._hand_ctrl = _as_slice(adr[self._hand])
         self._pos_act = model.actuator_actadr[self._pos]
         self._frame_mocap = model.body_mocapid[model.body(STIFFNESS_FRAME_BODY).id]
         self._rot_mocap = model.body_mocapid[model.body(TARGET_ROT_BODY).id]
@@ -171,13 +170,10 @@ class ImpedanceController:
         k_pos, k_rot = command.stiffness_pos, command.stiffness_rot
         kv_pos = 2.0 * command.damping_ratio * np.sqrt(np.maximum(k_pos, K_FLOOR_POS) * m_pos)
         kv_rot = 2.0 * command.damping_ratio * np.sqrt(np.maximum(k_rot, K_FLOOR_ROT) * m_rot)
-        gain, bias = m.actuator_gainprm, m.actuator_biasprm
-        gain[self._pos_sl, 0] = k_pos
-        bias[self._pos_sl, 1] = -k_pos
-        bias[self._pos_sl, 2] = -kv_pos
-        gain[self._rot_sl, 0] = k_rot
-        bias[self._rot_sl, 1] = -k_rot
-        bias[self._rot_sl, 2] = -kv_rot
+        k = np.concatenate([k_pos, k_rot])
+        m.actuator_gainprm[self._servos, 0] = k
+        m.actuator_biasprm[self._servos, 1] = -k
+        m.actuator_biasprm[self._servos, 2] = -np.concatenate([kv_pos, kv_rot])
         wrench = command.wrench
         if self._prev_target is not None:
             v_target = (command.pos - self._prev_target) / self.dt

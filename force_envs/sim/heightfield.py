@@ -97,8 +97,8 @@ class SurfaceTable:
 
     Per-step task metrics need the surface at one point; evaluating the analytic height function costs ~30 us of
     numpy overhead per call, a lookup ~5 us. At the default 2 mm spacing the interpolation error on the Polish
-    workpiece is below 3e-4 in the normal and 0.02 1/m in curvature (measured on 2000 random points). Points outside the footprint are clamped to
-    its edge.
+    workpiece is below 3e-4 in the normal and 0.02 1/m in curvature (measured on 2000 random points). Points
+    outside the footprint are clamped to its edge.
     """
 
     def __init__(self, workpiece: Workpiece, spacing: float) -> None:

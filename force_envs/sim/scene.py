@@ -50,7 +50,12 @@ def build_scene(
     spec.modelname = "force_envs"
     spec.option.timestep = TIMESTEP
     spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+    # Elliptic friction cones: with pyramidal ones a 10 N push on the compliant pad oscillated 10 +- 5 N.
     spec.option.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
+    # Convex collision (arm meshes near the table and workpiece) to 0.1 mm instead of 1 um: 40 % faster env steps
+    # in contact with bit-identical pad forces on a polishing stroke (the pad's sphere-height-field contacts do
+    # not depend on it).
+    spec.option.ccd_tolerance = 1e-4
     spec.compiler.degree = False
     spec.visual.global_.offwidth = 640
     spec.visual.global_.offheight = 480

@@ -179,6 +179,7 @@ class PolishTask(Task):
         self._progress = 0.0
         self._contact_started = False
         self._log: list[tuple[float, float, float, bool]] = []  # (F_n, F*, path error, in contact)
+        self._n_in_band = 0
         self._last = (0.0, float(self.force_target(self._points[0, :2])), 0.0, False)
         start = self._points[0] + APPROACH_HEIGHT * self._normals[0]
         return start, self.start_quat()
@@ -226,6 +227,7 @@ class PolishTask(Task):
             gained, self._progress = new - self._progress, new
         if self._contact_started:
             self._log.append((f_n, f_star, err, in_contact))
+            self._n_in_band += abs(f_n - f_star) <= FORCE_BAND
         self._last = (f_n, f_star, err, in_contact)
         reward = 20.0 * gained - 0.1 * min(err / 0.01, 1.0)
         if in_contact:
@@ -241,10 +243,7 @@ class PolishTask(Task):
         return reward, terminated, info
 
     def _in_band(self) -> float:
-        if not self._log:
-            return 0.0
-        log = np.asarray(self._log)
-        return float(np.mean(np.abs(log[:, 0] - log[:, 1]) <= FORCE_BAND))
+        return self._n_in_band / len(self._log) if self._log else 0.0
 
     def episode_metrics(self) -> dict[str, Any]:
         if not self._log:
