@@ -3,8 +3,11 @@
 :class:`RobotLogWrapper` sits between the teacher and Minari's ``DataCollector``. Observations are the env's
 (privileged keys are refused: record with ``privileged=False``); the step ``info`` is replaced by a fixed set of
 robot-side fields: ``is_success`` and the executed motion re-expressed in the RL action modes
-(``action_delta_pose`` (6,), ``action_variable_impedance`` (12,)) so a dataset can seed behaviour cloning and
-replay buffers of a ``delta_pose`` or ``variable_impedance`` agent. Ground-truth fields such as
+(``action_delta_pose`` (6,), ``action_variable_impedance`` (12,): the step of the commanded target, and for
+VICES the commanded stiffness clipped to its range) so a dataset can seed behaviour cloning and replay buffers of
+a ``delta_pose`` or ``variable_impedance`` agent at the recording rate. They re-express the motion, not the force:
+replayed at those modes' stiffness (1500 N/m, or at most 5000 N/m) the same targets press less than the
+teacher's 50 kN/m replay did. Ground-truth fields such as
 ``contact_force_true`` never reach the file.
 
 :func:`write_dataset` builds the dataset in a temporary folder next to the destination and renames it into place,
@@ -44,21 +47,29 @@ class RobotLogWrapper(gym.Wrapper):
             "action_variable_impedance": vices.astype(np.float32),
         }
 
+    def _target(self) -> tuple[np.ndarray, np.ndarray]:
+        """The commanded target pose; in kinesthetic mode (no target) the TCP itself."""
+        base = self.env.unwrapped
+        if base.mode.kinesthetic:
+            state = base.step_state
+            return state.tcp_pos.copy(), state.tcp_quat.copy()
+        return base.mode.target_pos.copy(), base.mode.target_quat.copy()
+
     def reset(self, **kwargs):
         obs, info = self.env.reset(**kwargs)
-        self._prev = (obs["tcp_pos"].copy(), obs["tcp_quat"].copy())
+        self._prev = self._target()
         return obs, self._info(False, np.zeros(6), np.zeros(12))
 
     def step(self, action):
         obs, reward, terminated, truncated, info = self.env.step(action)
-        mode = self.env.unwrapped.mode
-        target = (getattr(mode, "target_pos", obs["tcp_pos"]), getattr(mode, "target_quat", obs["tcp_quat"]))
+        target = self._target()
         delta = self._delta.encode_delta(*self._prev, *target)
-        state = self.env.unwrapped.step_state
         a = np.asarray(action, dtype=float)
-        k_pos, k_rot = (a[7:10], a[14:17]) if a.shape == (24,) else (np.full(3, 1500.0), np.full(3, 40.0))
+        limits = self.env.unwrapped.mode.limits
+        default = (np.full(3, limits.stiffness_pos), np.full(3, limits.stiffness_rot))
+        k_pos, k_rot = (a[7:10], a[14:17]) if a.shape == (24,) else default
         vices = np.concatenate([delta, self._vices.normalise(k_pos, k_rot)])
-        self._prev = (state.tcp_pos.copy(), state.tcp_quat.copy())
+        self._prev = target
         return obs, reward, terminated, truncated, self._info(info.get("is_success", False), delta, vices)
 
 

@@ -153,3 +153,14 @@ def test_collision_surface_matches_the_analytic_workpiece():
         assert hit[0] == gid
         errors.append(0.1 - dist - wp.surface_z(xy))
     assert np.max(np.abs(errors)) < 5e-4  # facets of the 10 mm grid: ~0.13 mm sag
+
+
+def test_delta_pose_can_press_10N_at_125Hz():
+    """The delta-mode target leads the TCP (up to max_lead), so an agent can press hard at a fast control rate."""
+    env = gym.make("force_envs/Polish-v0", robot="floating", control="delta_pose", control_hz=125, workpiece=FLAT)
+    env.reset(seed=0, options={"path_angle": 0.0})
+    down = np.array([0, 0, -1.0, 0, 0, 0], dtype=np.float32)
+    for _ in range(250):
+        obs, _, _, _, info = env.step(down)
+    assert 10.0 < info["contact_force_true"] < 35.0
+    assert np.linalg.norm(env.unwrapped.mode.target_pos - obs["tcp_pos"]) <= 0.02 + 1e-4  # TCP moved since

@@ -3,9 +3,11 @@
 =====================  ======  ===================================================================================
 mode                   dim     action
 =====================  ======  ===================================================================================
-``delta_pose``         6       [-1, 1]: TCP displacement (x max_speed * dt, m) and rotation vector
-                               (x max_angular_speed * dt, rad), world axes, from the current TCP pose (robosuite
-                               OSC convention). Fixed stiffness. The RL default.
+``delta_pose``         6       [-1, 1]: displacement (x max_speed * dt, m) and rotation vector
+                               (x max_angular_speed * dt, rad) of the target pose, world axes. The target moves
+                               from where it was, kept within ``max_lead`` / ``max_angular_lead`` of the TCP, so
+                               an agent presses by leading the target into a surface (up to k * max_lead = 30 N).
+                               Fixed stiffness. The RL default.
 ``variable_impedance`` 12      ``delta_pose`` + 6 normalised log-stiffnesses in [-1, 1] mapping to
                                [k_min, k_max] per axis (translational world axes, rotational target axes): VICES
                                (Martin-Martin et al. 2019).
@@ -39,6 +41,8 @@ class ModeLimits:
 
     max_speed: float = 0.15
     max_angular_speed: float = 0.8
+    max_lead: float = 0.02  # m: how far a delta-mode target may run ahead of the TCP
+    max_angular_lead: float = 0.3  # rad
     stiffness_pos: float = 1500.0  # fixed stiffness of delta_pose
     stiffness_rot: float = 40.0
     k_pos_range: tuple[float, float] = (50.0, 5000.0)
@@ -124,9 +128,17 @@ class ActionMode(ABC):
         """The command for a validated ``action`` given the current TCP pose (base frame)."""
 
     def _delta_target(self, delta: np.ndarray, tcp_pos: np.ndarray, tcp_quat: np.ndarray) -> None:
+        """Move the target by ``delta`` from where it was, then pull it back within the lead limits of the TCP.
+
+        A target relative to the current TCP (robosuite's OSC convention) bounds the contact force by
+        k * max_speed * dt: 1.8 N at 125 Hz with the default stiffness, too little to polish at 10 N.
+        """
         lim = self.limits
-        self.target_pos = np.clip(tcp_pos + delta[:3] * lim.max_speed * self.dt, self._low, self._high)
-        self.target_quat = quat_mul(rotvec_to_quat(delta[3:] * lim.max_angular_speed * self.dt), tcp_quat)
+        pos = self.target_pos + delta[:3] * (lim.max_speed * self.dt)
+        self.target_pos = np.clip(tcp_pos + _clip_norm(pos - tcp_pos, lim.max_lead), self._low, self._high)
+        quat = quat_mul(rotvec_to_quat(delta[3:] * (lim.max_angular_speed * self.dt)), self.target_quat)
+        lead = _clip_norm(quat_to_rotvec(quat_mul(quat, tcp_quat * _CONJ)), lim.max_angular_lead)
+        self.target_quat = quat_mul(rotvec_to_quat(lead), tcp_quat)
 
     def encode_delta(self, from_pos: np.ndarray, from_quat: np.ndarray, to_pos: np.ndarray, to_quat: np.ndarray):
         """The ``delta_pose`` action (6,) moving the target from one pose to the next, clipped to [-1, 1].
