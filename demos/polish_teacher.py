@@ -52,11 +52,10 @@ class PolishTeacherParams:
 
 @dataclass
 class Teaching:
-    """What phase 1 produced: the TCP trajectory (positions m, quaternions) at ``RATE_HZ``, and its success."""
+    """What phase 1 produced: the TCP trajectory (positions m, quaternions) at ``RATE_HZ``."""
 
     pos: np.ndarray
     quat: np.ndarray
-    reached_end: bool
 
 
 def teach(
@@ -83,7 +82,6 @@ def teach(
     s, integral, touching, t_touch = 0.0, 0.0, False, 0.0
     approach = pts[0] + (obs["tcp_pos"] - pts[0])  # start above the path start
     traj_pos, traj_quat = [obs["tcp_pos"].copy()], [obs["tcp_quat"].copy()]
-    reached = False
     for k in range(max_steps):
         i = min(int(np.searchsorted(arc, s)), len(arc) - 1)
         normal = normals[i]
@@ -115,13 +113,12 @@ def teach(
         if touching:
             w[:3] -= np.dot(w[:3], normal) * normal
             w[:3] += -push_mag * normal - params.hand.damping * np.dot(v, normal) * normal
-        obs, _, terminated, truncated, info = env.step(w.astype(np.float32))
+        obs, _, terminated, truncated, _ = env.step(w.astype(np.float32))
         traj_pos.append(obs["tcp_pos"].copy())
         traj_quat.append(obs["tcp_quat"].copy())
         if terminated or truncated:
-            reached = bool(info.get("progress", 0.0) >= 0.98)
             break
-    return Teaching(np.asarray(traj_pos), np.asarray(traj_quat), reached)
+    return Teaching(np.asarray(traj_pos), np.asarray(traj_quat))
 
 
 def replay_actions(teaching: Teaching, hold_steps: int = 190, overrun: float = 0.004) -> np.ndarray:

@@ -21,7 +21,9 @@ task keys                      the task's public inputs (see the task's docstrin
 ==================  =========  =================================================================================
 
 Action: see :mod:`force_envs.control.action_modes` (``control=`` keyword). ``info`` always has ``is_success`` and
-``physics_diverged``; the task's metrics are added when the episode ends (terminated or truncated).
+``physics_diverged``; the task's metrics are added when the episode ends (terminated or truncated), with
+``energy`` (J): seed 000 eq. 10 with the joint mechanical power sum_i |tau_i qdot_i| standing in for U_i I_i,
+sampled once per control step (hinge joints; for the floating robot its free joint's generalised forces).
 """
 
 from __future__ import annotations
@@ -222,6 +224,7 @@ class ForceEnv(gym.Env):
         diverged = self._divergence_count() > self._warnings
         self.sensor.update(d, self.np_random)
         self._state = state = self._step_state()
+        self._energy += state.joint_power * self.dt
         reward, terminated, info = self.task.step(state)
         truncated = diverged or self._steps >= self._max_steps
         info["physics_diverged"] = bool(diverged)
@@ -229,6 +232,7 @@ class ForceEnv(gym.Env):
             reward, info["is_success"] = 0.0, False
         if terminated or truncated:
             info.update(self.task.episode_metrics())
+            info["energy"] = self._energy
         return self._observation(), float(reward), bool(terminated and not diverged), bool(truncated), info
 
     def _divergence_count(self) -> int:

@@ -104,6 +104,17 @@ def test_bad_actions_raise():
         gym.make("force_envs/Polish-v0", control="teleport")
 
 
+def test_energy_reported_at_episode_end():
+    env = gym.make("force_envs/Polish-v0", robot="jaco", max_episode_seconds=0.5)
+    env.reset(seed=0)
+    info = {}
+    for _ in range(10):
+        _, _, terminated, truncated, info = env.step(np.full(6, 0.5, dtype=np.float32))
+        if terminated or truncated:
+            break
+    assert truncated and info["energy"] > 0.0
+
+
 def test_divergence_truncates_with_flag():
     env = gym.make("force_envs/Polish-v0", robot="floating")
     env.reset(seed=0)
