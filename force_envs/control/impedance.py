@@ -42,6 +42,8 @@ FLANGE_SITE = "flange_site"
 #: Stiffness below which damping is computed as if the axis had this stiffness (N/m, N m/rad).
 K_FLOOR_POS = 200.0
 K_FLOOR_ROT = 2.0
+#: TCP displacement (m) after which the apparent inertia used for damping is recomputed.
+INERTIA_REFRESH = 0.005
 
 
 def add_impedance_actuators(spec: mujoco.MjSpec, setpoint_tau: float) -> None:
@@ -109,6 +111,10 @@ class ImpedanceController:
         self.model = model
         self.dt = dt
         self._prev_target: np.ndarray | None = None
+        self._inertia_at: np.ndarray | None = None
+        self._inertia_key = np.zeros(8)
+        self._m_eff = np.ones(6)
+        self._k_floor = np.array([K_FLOOR_POS] * 3 + [K_FLOOR_ROT] * 3)
         aid = lambda name: model.actuator(name).id  # noqa: E731
         self._pos = np.array([aid(f"imp_pos{k}") for k in range(3)])
         self._rot = np.array([aid(f"imp_rot{k}") for k in range(3)])
@@ -144,6 +150,7 @@ class ImpedanceController:
     def reset(self, data: mujoco.MjData, command: ImpedanceCommand) -> None:
         """Apply ``command`` with the set-point filter state already at its target (no start-up transient)."""
         self._prev_target = None
+        self._inertia_at = None
         self.apply(data, command)
         v = quat_to_mat(command.stiffness_frame)
         data.act[self._pos_act] = v.T @ command.pos
@@ -162,18 +169,10 @@ class ImpedanceController:
         data.mocap_pos[self._rot_mocap] = command.pos
         data.ctrl[self._pos_ctrl] = v.T @ command.pos
 
-        lam_inv = self.apparent_inertia(data)
-        r = quat_to_mat(command.quat)
-        # Apparent mass along each stiffness axis a: 1 / (a^T (J M^-1 J^T) a).
-        m_pos = 1.0 / np.maximum(((lam_inv[:3, :3] @ v) * v).sum(axis=0), 1e-9)
-        m_rot = 1.0 / np.maximum(((lam_inv[3:, 3:] @ r) * r).sum(axis=0), 1e-9)
         k_pos, k_rot = command.stiffness_pos, command.stiffness_rot
-        kv_pos = 2.0 * command.damping_ratio * np.sqrt(np.maximum(k_pos, K_FLOOR_POS) * m_pos)
-        kv_rot = 2.0 * command.damping_ratio * np.sqrt(np.maximum(k_rot, K_FLOOR_ROT) * m_rot)
-        k = np.concatenate([k_pos, k_rot])
-        m.actuator_gainprm[self._servos, 0] = k
-        m.actuator_biasprm[self._servos, 1] = -k
-        m.actuator_biasprm[self._servos, 2] = -np.concatenate([kv_pos, kv_rot])
+        kv_pos = self._damping(data, command, v)
+        m.actuator_gainprm[self._servos, 0] = np.concatenate([k_pos, k_rot])
+        m.actuator_biasprm[self._servos, 1] = -m.actuator_gainprm[self._servos, 0]
         wrench = command.wrench
         if self._prev_target is not None:
             v_target = (command.pos - self._prev_target) / self.dt
@@ -181,6 +180,31 @@ class ImpedanceController:
             wrench[:3] += v @ (kv_pos * (v.T @ v_target))
         self._prev_target = command.pos.copy()
         data.ctrl[self._ff_ctrl] = wrench
+
+    def _damping(self, data: mujoco.MjData, command: ImpedanceCommand, v: np.ndarray) -> np.ndarray:
+        """Write the servos' damping (kv = 2 zeta sqrt(max(k, k_floor) m_eff) per axis); return kv_pos (3,).
+
+        The apparent masses m_eff (1 / (a^T J M^-1 J^T a) along each stiffness axis a) are recomputed when the
+        TCP has moved more than :data:`INERTIA_REFRESH` (m) since the last computation, or the stiffness frame or
+        target orientation changed by more than ~3 degrees; the arm's inertia changes little over that.
+        """
+        tcp = data.site_xpos[self._tcp]
+        key = np.concatenate([command.stiffness_frame, command.quat])
+        if (
+            self._inertia_at is None
+            or np.abs(tcp - self._inertia_at).max() > INERTIA_REFRESH
+            or np.abs(key - self._inertia_key).max() > 0.025
+        ):
+            lam_inv = self.apparent_inertia(data)
+            r = quat_to_mat(command.quat)
+            m_pos = 1.0 / np.maximum(((lam_inv[:3, :3] @ v) * v).sum(axis=0), 1e-9)
+            m_rot = 1.0 / np.maximum(((lam_inv[3:, 3:] @ r) * r).sum(axis=0), 1e-9)
+            self._m_eff = np.concatenate([m_pos, m_rot])
+            self._inertia_at, self._inertia_key = tcp.copy(), key
+        k = np.concatenate([command.stiffness_pos, command.stiffness_rot])
+        kv = 2.0 * command.damping_ratio * np.sqrt(np.maximum(k, self._k_floor) * self._m_eff)
+        self.model.actuator_biasprm[self._servos, 2] = -kv
+        return kv[:3]
 
     def apply_hand_wrench(self, data: mujoco.MjData, wrench: np.ndarray) -> None:
         """Set the hand wrench (force N, torque N m; world axes) a person applies at the flange."""
