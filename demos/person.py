@@ -10,7 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from force_envs.control.action_modes import quat_mul, quat_to_rotvec
+from force_envs.sim.rotations import rotation_between
 
 
 @dataclass(frozen=True)
@@ -73,8 +73,7 @@ def hand_wrench(
     push: np.ndarray,
 ) -> np.ndarray:
     """The wrench (6,) a person applies: arm impedance toward the intended pose plus the intended push (N)."""
-    conj = np.array([quat[0], -quat[1], -quat[2], -quat[3]])
-    rot_err = quat_to_rotvec(quat_mul(goal_quat, conj))
+    rot_err = rotation_between(goal_quat, quat)
     force = hand.stiffness * (goal_pos - pos) + hand.damping * (goal_vel - vel) + push
     torque = hand.rot_stiffness * rot_err - hand.rot_damping * angvel
     return np.concatenate([force, torque])

@@ -24,6 +24,7 @@ import numpy as np
 from demos.person import HandParams, Variability, hand_wrench, smooth_noise, speed_profile
 from force_envs.control.action_modes import Impedance
 from force_envs.control.command import ImpedanceCommand
+from force_envs.sim.rotations import quat_to_mat
 from force_envs.tasks.polish import sensed_normal_force, tool_quat
 
 #: Teaching and replay rate (Hz): seed 000 records at 125 Hz.
@@ -34,6 +35,7 @@ RATE_HZ = 125.0
 REPLAY_STIFFNESS = 50000.0
 REPLAY_ROT_STIFFNESS = 60.0
 CONTACT_THRESHOLD = 0.5  # N, what the person feels as "touching"
+_Z = np.array([0.0, 0.0, 1.0])
 
 
 @dataclass(frozen=True)
@@ -138,7 +140,8 @@ def replay_actions(teaching: Teaching, hold_steps: int = 190, overrun: float = 0
         for p, q in zip(teaching.pos[1:], teaching.quat[1:], strict=True)
     ]
     direction = teaching.pos[-1] - teaching.pos[-30]
-    direction -= np.dot(direction, _tool_z(teaching.quat[-1])) * _tool_z(teaching.quat[-1])
+    tool_z = quat_to_mat(teaching.quat[-1])[:, 2]
+    direction -= np.dot(direction, tool_z) * tool_z
     end = Impedance.pack(
         ImpedanceCommand(
             pos=teaching.pos[-1] + overrun * direction / max(np.linalg.norm(direction), 1e-9),
@@ -148,14 +151,6 @@ def replay_actions(teaching: Teaching, hold_steps: int = 190, overrun: float = 0
         )
     )
     return np.asarray(actions + [end] * hold_steps, dtype=np.float32)
-
-
-_Z = np.array([0.0, 0.0, 1.0])
-
-
-def _tool_z(quat: np.ndarray) -> np.ndarray:
-    w, x, y, z = quat
-    return np.array([2 * (x * z + w * y), 2 * (y * z - w * x), 1 - 2 * (x * x + y * y)])
 
 
 def record_polish_demos(

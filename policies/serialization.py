@@ -85,11 +85,7 @@ def load(path: str | os.PathLike[str]) -> Any:
     if _KIND_KEY not in arrays:
         raise ValueError(f"{path} is not a force_envs model file (no {_KIND_KEY!r} entry)")
     kind = str(arrays.pop(_KIND_KEY))
-    if kind not in _REGISTRY:
-        # Importing the package registers every model class; a kind still unknown is from a newer version.
-        import policies  # noqa: F401
-
-    if kind not in _REGISTRY:
+    if kind not in _REGISTRY:  # importing ``policies`` (always done first) registered every model class
         raise ValueError(f"{path} holds a model of unknown kind {kind!r}")
     return _REGISTRY[kind].from_arrays(arrays)
 

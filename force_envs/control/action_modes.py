@@ -28,11 +28,11 @@ from __future__ import annotations
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
 
-import mujoco
 import numpy as np
 from gymnasium import spaces
 
 from force_envs.control.command import ImpedanceCommand
+from force_envs.sim.rotations import IDENTITY, quat_mul, rotation_between, rotvec_to_quat
 
 
 @dataclass(frozen=True)
@@ -53,34 +53,6 @@ class ModeLimits:
     max_torque: float = 6.0
     workspace_low: tuple[float, float, float] = (0.05, -0.45, 0.0)
     workspace_high: tuple[float, float, float] = (0.75, 0.45, 0.6)
-
-
-def rotvec_to_quat(rotvec: np.ndarray) -> np.ndarray:
-    """Rotation vector (rad) -> unit quaternion (w, x, y, z)."""
-    q = np.empty(4)
-    angle = float(np.sqrt(rotvec @ rotvec))
-    if angle < 1e-12:
-        return np.array([1.0, 0.0, 0.0, 0.0])
-    mujoco.mju_axisAngle2Quat(q, rotvec / angle, angle)
-    return q
-
-
-def quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Hamilton product a * b of (w, x, y, z) quaternions."""
-    out = np.empty(4)
-    mujoco.mju_mulQuat(out, a, b)
-    return out
-
-
-def quat_to_rotvec(q: np.ndarray) -> np.ndarray:
-    """Unit quaternion -> rotation vector (rad), shortest way round."""
-    out = np.empty(3)
-    mujoco.mju_quat2Vel(out, q if q[0] >= 0 else -q, 1.0)
-    return out
-
-
-_CONJ = np.array([1.0, -1.0, -1.0, -1.0])
-_IDENTITY = np.array([1.0, 0.0, 0.0, 0.0])
 
 
 def _unit_or(q: np.ndarray, fallback: np.ndarray) -> np.ndarray:
@@ -137,7 +109,7 @@ class ActionMode(ABC):
         pos = self.target_pos + delta[:3] * (lim.max_speed * self.dt)
         self.target_pos = np.clip(tcp_pos + _clip_norm(pos - tcp_pos, lim.max_lead), self._low, self._high)
         quat = quat_mul(rotvec_to_quat(delta[3:] * (lim.max_angular_speed * self.dt)), self.target_quat)
-        lead = _clip_norm(quat_to_rotvec(quat_mul(quat, tcp_quat * _CONJ)), lim.max_angular_lead)
+        lead = _clip_norm(rotation_between(quat, tcp_quat), lim.max_angular_lead)
         self.target_quat = quat_mul(rotvec_to_quat(lead), tcp_quat)
 
     def encode_delta(self, from_pos: np.ndarray, from_quat: np.ndarray, to_pos: np.ndarray, to_quat: np.ndarray):
@@ -146,8 +118,7 @@ class ActionMode(ABC):
         Used by the recorder to store teachers' motions in the RL action space (BC / replay-buffer seeding).
         """
         lim = self.limits
-        conj = np.array([from_quat[0], -from_quat[1], -from_quat[2], -from_quat[3]])
-        rot = quat_to_rotvec(quat_mul(to_quat, conj))
+        rot = rotation_between(to_quat, from_quat)
         a = np.concatenate([(to_pos - from_pos) / (lim.max_speed * self.dt), rot / (lim.max_angular_speed * self.dt)])
         return np.clip(a, -1.0, 1.0)
 
@@ -213,10 +184,9 @@ class Impedance(ActionMode):
         step = _clip_norm(a[:3] - self.target_pos, lim.max_speed * self.dt)
         self.target_pos = self.target_pos + step
         goal = _unit_or(a[3:7], self.target_quat)
-        conj = self.target_quat * _CONJ
-        rot = _clip_norm(quat_to_rotvec(quat_mul(goal, conj)), lim.max_angular_speed * self.dt)
+        rot = _clip_norm(rotation_between(goal, self.target_quat), lim.max_angular_speed * self.dt)
         self.target_quat = quat_mul(rotvec_to_quat(rot), self.target_quat)
-        frame = _unit_or(a[10:14], _IDENTITY)
+        frame = _unit_or(a[10:14], IDENTITY)
         return ImpedanceCommand.trusted(
             self.target_pos, self.target_quat, a[7:10], a[14:17], frame, float(a[17]), a[18:24]
         )

@@ -33,6 +33,7 @@ import numpy as np
 
 from force_envs.control.command import ImpedanceCommand
 from force_envs.sim.robot import FLANGE
+from force_envs.sim.rotations import quat_to_mat
 from force_envs.sim.tool import TCP_SITE
 
 STIFFNESS_FRAME_BODY = "imp_stiffness_frame"
@@ -87,13 +88,6 @@ def add_impedance_actuators(spec: mujoco.MjSpec, setpoint_tau: float) -> None:
             gear = np.zeros(6)
             gear[k] = 1.0
             spec.add_actuator(name=f"{prefix}{k}", trntype=site, target=target, refsite=WORLD_REF_SITE, gear=gear)
-
-
-def quat_to_mat(q: np.ndarray) -> np.ndarray:
-    """(w, x, y, z) -> 3x3 rotation matrix."""
-    out = np.empty(9)
-    mujoco.mju_quat2Mat(out, np.asarray(q, dtype=np.float64))
-    return out.reshape(3, 3)
 
 
 def _as_slice(ids: np.ndarray) -> slice | np.ndarray:

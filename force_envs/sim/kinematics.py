@@ -5,16 +5,7 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-
-def orientation_error(target_quat: np.ndarray, quat: np.ndarray) -> np.ndarray:
-    """Rotation vector (rad, world axes) taking orientation ``quat`` to ``target_quat``."""
-    conj = np.empty(4)
-    mujoco.mju_negQuat(conj, quat)
-    diff = np.empty(4)
-    mujoco.mju_mulQuat(diff, target_quat, conj)
-    err = np.empty(3)
-    mujoco.mju_quat2Vel(err, diff, 1.0)
-    return err
+from force_envs.sim.rotations import rotation_between
 
 
 def solve_site_ik(
@@ -46,7 +37,7 @@ def solve_site_ik(
         mujoco.mj_comPos(model, data)
         cur = np.empty(4)
         mujoco.mju_mat2Quat(cur, data.site_xmat[sid])
-        err = np.concatenate([pos - data.site_xpos[sid], orientation_error(quat, cur)])
+        err = np.concatenate([pos - data.site_xpos[sid], rotation_between(quat, cur)])
         residual = float(np.linalg.norm(err[:3]) + 0.1 * np.linalg.norm(err[3:]))
         if residual < tol:
             break

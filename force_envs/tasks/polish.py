@@ -50,6 +50,7 @@ from gymnasium import spaces
 
 from force_envs.sim.contact import add_net_contact_sensor
 from force_envs.sim.heightfield import Workpiece
+from force_envs.sim.rotations import frame_quat
 from force_envs.sim.tool import POLISHING_HEAD, TOOL_BODY
 from force_envs.task import StepState, Task
 
@@ -88,17 +89,6 @@ def force_target(workpiece: Workpiece, xy: np.ndarray) -> np.ndarray:
 def _force_law(workpiece: Workpiece, xy: np.ndarray, kappa: np.ndarray) -> np.ndarray:
     u, _ = workpiece.local(xy)
     return 9.0 + 2.5 * np.tanh(kappa / 4.0) + 1.5 * (u / 0.2)
-
-
-def frame_quat(z_axis: np.ndarray, x_hint: np.ndarray) -> np.ndarray:
-    """Quaternion (w, x, y, z) of the frame with the given z axis and x axis as close as possible to ``x_hint``."""
-    z = z_axis / np.linalg.norm(z_axis)
-    x = x_hint - np.dot(x_hint, z) * z
-    x /= np.linalg.norm(x)
-    mat = np.column_stack([x, np.cross(z, x), z])
-    q = np.empty(4)
-    mujoco.mju_mat2Quat(q, mat.ravel())
-    return q
 
 
 def tool_quat(normal: np.ndarray) -> np.ndarray:
