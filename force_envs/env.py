@@ -117,9 +117,10 @@ class ForceEnv(gym.Env):
         robot_info = self.scene.robot
         jids = [self.model.joint(n).id for n in robot_info.joint_names]
         self._qadr = np.array([self.model.jnt_qposadr[j] for j in jids])
+        ndof = {int(mujoco.mjtJoint.mjJNT_FREE): 6, int(mujoco.mjtJoint.mjJNT_BALL): 3}
         self._dofs = np.concatenate(
             [
-                np.arange(self.model.jnt_dofadr[j], self.model.jnt_dofadr[j] + (6 if robot == "floating" else 1))
+                np.arange(self.model.jnt_dofadr[j], self.model.jnt_dofadr[j] + ndof.get(self.model.jnt_type[j], 1))
                 for j in jids
             ]
         )
