@@ -40,6 +40,7 @@ from force_envs.control.impedance import ImpedanceController, add_impedance_actu
 from force_envs.ft_sensor import FTNoise, FTSensor
 from force_envs.sim.kinematics import solve_site_ik
 from force_envs.sim.robot import FLANGE, JACO_HOME, JointParams
+from force_envs.sim.rotations import CONJ, quat_mul
 from force_envs.sim.scene import build_scene, compile_scene
 from force_envs.sim.tool import FLANGE_TO_TOOL_QUAT, TCP_SITE
 from force_envs.task import StepState, Task
@@ -162,7 +163,7 @@ class ForceEnv(gym.Env):
             params = (
                 self._base_joint_params.sample(self.np_random) if self.randomize_joints else self._base_joint_params
             )
-            armature, friction, damping = params.arrays()
+            armature, friction, _ = params.arrays()
             m.dof_armature[self._dofs] = armature
             m.dof_frictionloss[self._dofs] = friction
         pos, quat = self.task.reset(m, d, self.np_random, dict(options or {}))
@@ -195,10 +196,7 @@ class ForceEnv(gym.Env):
                 raise RuntimeError(f"the Jaco cannot reach the task start pose {pos} (IK residual {residual:.4f})")
         else:
             # Free joint: flange pose such that the TCP lands on (pos, quat).
-            tool_quat = np.asarray(FLANGE_TO_TOOL_QUAT, dtype=float)
-            conj = np.array([tool_quat[0], *(-tool_quat[1:])])
-            flange_quat = np.empty(4)
-            mujoco.mju_mulQuat(flange_quat, quat, conj)
+            flange_quat = quat_mul(quat, np.asarray(FLANGE_TO_TOOL_QUAT) * CONJ)
             d.qpos[self._qadr[0] : self._qadr[0] + 7] = np.r_[np.zeros(3), flange_quat]
             mujoco.mj_kinematics(m, d)
             offset = d.site_xpos[self._tcp] - d.xpos[m.body(FLANGE).id]
