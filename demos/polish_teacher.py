@@ -82,7 +82,7 @@ def teach(
     # The pad is a sphere: to touch the surface at p the TCP (the sphere's lowest point) sits at p + r (n - z).
     radius = task.pad_radius
     s, integral, touching, t_touch = 0.0, 0.0, False, 0.0
-    approach = pts[0] + (obs["tcp_pos"] - pts[0])  # start above the path start
+    approach = obs["tcp_pos"].copy()  # the env starts the TCP above the path start
     traj_pos, traj_quat = [obs["tcp_pos"].copy()], [obs["tcp_quat"].copy()]
     for k in range(max_steps):
         i = min(int(np.searchsorted(arc, s)), len(arc) - 1)
