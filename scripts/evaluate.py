@@ -1,11 +1,13 @@
 """Evaluate the seed 000 polishing policy on held-out paths, beside the constant-force baseline and the teacher.
 
-    python scripts/evaluate.py --task polish --policy results/polish_policy.npz --paths 18 --plots results
+    python scripts/evaluate.py --task polish --policy results/polish_policy.npz --paths 18 --plots results \
+        [--data datasets]
 
 Held-out paths lie halfway between the ``--paths`` demonstrated ones. Metrics come from the simulator's true contact
 force (never shown to the policies): force in band (|F_n - F*| <= 1.5 N), force RMSE against F*, and, as the paper
 measures it, the fraction of time inside the model's 3-sigma band around its planned force F_hat. Writes the
-figures of seed 000 Fig. 12b (force tracking with the 3-sigma band) and Fig. 10b (the learned force map).
+figures of seed 000 Fig. 12b (force tracking with the 3-sigma band), Fig. 10b (the learned force map) and, with
+``--data``, Fig. 9 (GMM/GMR of one demonstrated path; ``fit.py`` writes it too).
 """
 
 from __future__ import annotations
@@ -22,8 +24,11 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 import force_envs  # noqa: E402,F401
 import policies  # noqa: E402
 from demos.polish_teacher import RATE_HZ, PolishTeacherParams, replay_actions, teach  # noqa: E402
+from demos.recorder import load_dataset  # noqa: E402
+from policies.polish import demos_from_episodes, fit_path_model, group_by_path  # noqa: E402
 from scripts import polish_figures as figures  # noqa: E402
 from scripts._common import write_json  # noqa: E402
+from scripts.record_demos import DATASET_IDS  # noqa: E402
 
 PAPER = {"in_3sigma_band": 0.903, "force_rmse": 1.58}
 
@@ -85,6 +90,9 @@ def main(argv: list[str] | None = None) -> dict:
     parser.add_argument("--held-out", type=int, default=6, help="how many held-out paths to run")
     parser.add_argument("--seed", type=int, default=100)
     parser.add_argument("--plots", default="results")
+    parser.add_argument(
+        "--data", default=None, help="datasets root: also draw Fig. 9 (GMM/GMR of one demonstrated path)"
+    )
     parser.add_argument("--json", default=None)
     args = parser.parse_args(argv)
     policy = policies.load(args.policy)
@@ -118,6 +126,10 @@ def main(argv: list[str] | None = None) -> dict:
             figures.force_tracking(rows["lfd"][0]["trace"], Path(args.plots) / "polish_force_tracking.png"),
             figures.force_map(policy, Path(args.plots) / "polish_force_map.png"),
         ]
+    if args.data:
+        demos = demos_from_episodes(load_dataset(DATASET_IDS[args.task], args.data).iterate_episodes())
+        path_model = fit_path_model(group_by_path(demos)[0])
+        files.append(figures.gmm_gmr(path_model, Path(args.plots) / "polish_gmm_gmr.png"))
     print("plots:", ", ".join(files))
     out = {"angles": angles, "robot": args.robot, "paper": PAPER, "table": table, "plots": files}
     write_json(args.json, out)

@@ -28,7 +28,7 @@ def main(argv: list[str] | None = None) -> dict:
     rec = record_demos.main(
         ["--task", "polish", "--robot", a.robot, "--paths", str(a.paths), "--episodes", str(a.episodes), "--out", data]
     )
-    fitted = fit.main(["--task", "polish", "--data", data, "--out", policy, "--plots", a.out])
+    fitted = fit.main(["--task", "polish", "--data", data, "--out", policy, "--plots", a.out])  # writes Fig. 9
     ev = evaluate.main(
         [
             "--task",
