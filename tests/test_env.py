@@ -175,3 +175,22 @@ def test_delta_pose_can_press_10N_at_125Hz():
         obs, _, _, _, info = env.step(down)
     assert 10.0 < info["contact_force_true"] < 35.0
     assert np.linalg.norm(env.unwrapped.mode.target_pos - obs["tcp_pos"]) <= 0.02 + 1e-4  # TCP moved since
+
+
+def test_touching_the_path_end_does_not_complete_it():
+    """Progress is polished arc length: jumping to the end of the path in contact earns nothing."""
+    env = gym.make("force_envs/Polish-v0", robot="floating", control="impedance", control_hz=125)
+    obs, _ = env.reset(seed=0, options={"path_angle": 0.0})
+    task = env.unwrapped.task
+    end, n_end = obs["path_points"][-1], obs["path_normals"][-1]
+    above = Impedance.pack(ImpedanceCommand(pos=end + 0.03 * n_end, quat=DOWN, stiffness_pos=[1500] * 3))
+    press = Impedance.pack(
+        ImpedanceCommand(
+            pos=end + task.pad_radius * (n_end - [0, 0, 1]) - 0.004 * n_end, quat=DOWN, stiffness_pos=[1500] * 3
+        )
+    )
+    for _ in range(300):
+        _, _, terminated, _, info = env.step(above)
+    for _ in range(250):
+        _, _, terminated, _, info = env.step(press)
+    assert info["in_contact"] and not terminated and info["progress"] < 0.05

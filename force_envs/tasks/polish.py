@@ -32,8 +32,9 @@ Episode end: terminated when progress >= 0.98 (the pad has reached the end of th
 
 Metrics (``info`` at the episode end; over the contact phase, from the first contact to the end):
 ``force_in_band`` fraction of steps with |F_n - F*(x)| <= 1.5 N (the worker's tolerance); ``force_rmse`` (N);
-``path_error`` mean distance (m) of the contact point from the path; ``progress`` in [0, 1] (arc length reached
-in contact / path length); ``contact_fraction``; ``mean_force`` (N). Success (``is_success``): progress >= 0.95
+``path_error`` mean distance (m) of the contact point from the path; ``progress`` in [0, 1] (polished arc length
+/ path length: the front advances only in contact within 15 mm of the path and by at most 10 mm a step, so
+touching the end of the path does not complete it); ``contact_fraction``; ``mean_force`` (N). Success (``is_success``): progress >= 0.95
 and force_in_band >= 0.8. All from the simulator's true contact force (``contact_force_true`` per step), never
 from the F/T reading a policy sees.
 
@@ -57,6 +58,8 @@ from force_envs.task import StepState, Task
 N_WAYPOINTS = 32
 PATH_R0, PATH_R1 = 0.015, 0.17
 FORCE_BAND = 1.5
+PATH_TOLERANCE = 0.015  # m: contact farther from the path than this does not polish it
+PROGRESS_STEP = 0.01  # m: the most the polished front can advance in one control step
 APPROACH_HEIGHT = 0.025
 WORKPIECE_BODY = "workpiece"
 CONTACT_SENSOR = "pad_workpiece_contact"
@@ -213,8 +216,12 @@ class PolishTask(Task):
         gained = 0.0
         if in_contact:
             self._contact_started = True
-            new = max(self._progress, s / self.length)
-            gained, self._progress = new - self._progress, new
+            # Progress is polished arc length: it advances only where the pad touches within PATH_TOLERANCE of
+            # the path and no further than PROGRESS_STEP beyond the polished front (touching the path's end
+            # directly does not complete it).
+            if err <= PATH_TOLERANCE and s <= self._progress * self.length + PROGRESS_STEP:
+                new = max(self._progress, s / self.length)
+                gained, self._progress = new - self._progress, new
         if self._contact_started:
             self._log.append((f_n, f_star, err, in_contact))
             self._n_in_band += abs(f_n - f_star) <= FORCE_BAND
