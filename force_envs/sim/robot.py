@@ -90,13 +90,11 @@ class RobotInfo:
         name: ``"jaco"`` or ``"floating"``.
         joint_names: names of the robot's joints in the compiled model (the floating robot's free joint is one).
         continuous: per joint in ``joint_names`` (hinges only), whether it is unlimited and observed as sin/cos.
-        torque_limits: per hinge joint, |tau| max (N m); empty for the floating robot.
     """
 
     name: str
     joint_names: tuple[str, ...]
     continuous: tuple[bool, ...] = field(default=())
-    torque_limits: tuple[float, ...] = field(default=())
 
 
 def add_jaco(spec: mujoco.MjSpec, params: JointParams, base_pos: tuple[float, float, float]) -> RobotInfo:
@@ -127,7 +125,7 @@ def add_jaco(spec: mujoco.MjSpec, params: JointParams, base_pos: tuple[float, fl
     # The flange frame is b_6's frame: -z points out of the flange.
     flange = spec.body(f"{JACO_PREFIX}b_6").add_body(name=FLANGE)
     flange.gravcomp = 1.0
-    return RobotInfo("jaco", JACO_JOINTS, JACO_CONTINUOUS, JACO_TORQUE_LIMITS)
+    return RobotInfo("jaco", JACO_JOINTS, JACO_CONTINUOUS)
 
 
 def add_floating(spec: mujoco.MjSpec, mass: float = 1.5, inertia: float = 0.01) -> RobotInfo:

@@ -84,11 +84,6 @@ class Tool:
     tcp: tuple[float, float, float]
     pad: CompliantPad | None = None
 
-    @property
-    def mass(self) -> float:
-        """Total mass below the sensor (kg)."""
-        pad = sum(g.mass for g in self.pad.geoms) if self.pad else 0.0
-        return sum(g.mass for g in self.geoms) + pad
 
 
 _GEOM_TYPES = {

@@ -27,15 +27,15 @@ the true normal contact force (N), ``priv_path_angle`` (1,) the path angle (deg)
 Reward (per control step, dense): 20 * (progress gained) + 0.1 * in_contact * (1 - min(|F_n - F*| / 3 N, 1))
 - 0.1 * min(path error / 10 mm, 1), with F_n the true normal contact force. Terms use hidden state, as rewards may.
 
-Episode end: terminated when progress >= 0.98 (the pad has reached the end of the path in contact); truncated at
+Episode end: terminated when progress >= 0.98 (the pad has polished to the end of the path); truncated at
 ``max_episode_seconds`` (12 s) or on physics divergence.
 
 Metrics (``info`` at the episode end; over the contact phase, from the first contact to the end):
 ``force_in_band`` fraction of steps with |F_n - F*(x)| <= 1.5 N (the worker's tolerance); ``force_rmse`` (N);
 ``path_error`` mean distance (m) of the contact point from the path; ``progress`` in [0, 1] (polished arc length
 / path length: the front advances only in contact within 15 mm of the path and by at most 10 mm a step, so
-touching the end of the path does not complete it); ``contact_fraction``; ``mean_force`` (N). Success (``is_success``): progress >= 0.95
-and force_in_band >= 0.8. All from the simulator's true contact force (``contact_force_true`` per step), never
+touching the end of the path does not complete it); ``contact_fraction``; ``mean_force`` (N).
+Success (``is_success``): progress >= 0.95 and force_in_band >= 0.8. All from the simulator's true contact force (``contact_force_true`` per step), never
 from the F/T reading a policy sees.
 
 Version history: v0 (this file) initial.
