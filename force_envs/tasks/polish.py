@@ -35,8 +35,8 @@ Metrics (``info`` at the episode end; over the contact phase, from the first con
 ``path_error`` mean distance (m) of the contact point from the path; ``progress`` in [0, 1] (polished arc length
 / path length: the front advances only in contact within 15 mm of the path and by at most 10 mm a step, so
 touching the end of the path does not complete it); ``contact_fraction``; ``mean_force`` (N).
-Success (``is_success``): progress >= 0.95 and force_in_band >= 0.8. All from the simulator's true contact force (``contact_force_true`` per step), never
-from the F/T reading a policy sees.
+Success (``is_success``): progress >= 0.95 and force_in_band >= 0.8. All from the simulator's true contact
+force (``contact_force_true`` per step), never from the F/T reading a policy sees.
 
 Version history: v0 (this file) initial.
 """
