@@ -50,9 +50,8 @@ def run_policy(env, policy, angle: float, seed: int) -> dict:
     return _summary(info, np.asarray(trace))
 
 
-def run_teacher(angle: float, seed: int, robot: str) -> dict:
-    kin = gym.make("force_envs/Polish-v0", robot=robot, control="kinesthetic", control_hz=RATE_HZ)
-    rep = gym.make("force_envs/Polish-v0", robot=robot, control="impedance", control_hz=RATE_HZ)
+def run_teacher(kin: gym.Env, rep: gym.Env, angle: float, seed: int) -> dict:
+    """Teach on ``kin`` (kinesthetic) and replay on ``rep`` (impedance), as the recorder does."""
     taught = teach(kin, np.random.default_rng(seed), PolishTeacherParams(), seed=seed, path_angle=angle)
     rep.reset(seed=seed, options={"path_angle": angle})
     trace, info = [], {}
@@ -98,13 +97,14 @@ def main(argv: list[str] | None = None) -> dict:
     policy = policies.load(args.policy)
     baseline = policy.as_constant_force()
     env = gym.make("force_envs/Polish-v0", robot=args.robot, control="impedance", control_hz=RATE_HZ)
+    kin = gym.make("force_envs/Polish-v0", robot=args.robot, control="kinesthetic", control_hz=RATE_HZ)
     step = 360.0 / args.paths
     angles = [(i * step * max(1, args.paths // args.held_out) + step / 2) % 360 for i in range(args.held_out)]
     rows: dict[str, list[dict]] = {"lfd": [], "constant": [], "teacher": []}
     for i, a in enumerate(angles):
         rows["lfd"].append(run_policy(env, policy, a, args.seed + i))
         rows["constant"].append(run_policy(env, baseline, a, args.seed + i))
-        rows["teacher"].append(run_teacher(a, args.seed + i, args.robot))
+        rows["teacher"].append(run_teacher(kin, env, a, args.seed + i))
     keys = ("in_3sigma_band", "force_in_band", "force_rmse", "progress", "is_success")
     table = {name: {k: _mean([r[k] for r in rs]) for k in keys} for name, rs in rows.items()}
     print(f"held-out paths (deg): {[round(a, 1) for a in angles]}   robot: {args.robot}")
