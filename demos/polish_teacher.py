@@ -15,13 +15,13 @@ normal force at 125 Hz (seed 000 Fig. 8b). The replay episode is the demonstrati
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from dataclasses import dataclass
 
 import gymnasium as gym
 import numpy as np
 
 from demos.person import HandParams, Variability, hand_wrench, smooth_noise, speed_profile
+from demos.teachers import Recording
 from force_envs.control.action_modes import Impedance
 from force_envs.control.command import ImpedanceCommand
 from force_envs.sim.rotations import quat_to_mat
@@ -153,16 +153,30 @@ def replay_actions(teaching: Teaching, hold_steps: int = 190, overrun: float = 0
     return np.asarray(actions + [end] * hold_steps, dtype=np.float32)
 
 
+def record(robot: str, episodes: int, seed: int, env_kwargs: dict | None = None, paths: int = 18) -> Recording:
+    """The :mod:`demos.teachers` interface: ``episodes`` demos on each of ``paths`` paths spread evenly over 360
+    degrees from 0 (seed 000: 36 paths x 5 demos)."""
+    if paths < 1 or episodes < 1:
+        raise ValueError(f"paths and episodes must be >= 1, got {paths} and {episodes}")
+    return record_polish_demos(robot, list(np.arange(paths) * 360.0 / paths), episodes, seed, env_kwargs=env_kwargs)
+
+
 def record_polish_demos(
-    robot: str, path_angles: list[float], demos_per_path: int, seed: int, params: PolishTeacherParams | None = None
-) -> tuple[Callable[[gym.Env], None], gym.Env, list[bool]]:
+    robot: str,
+    path_angles: list[float],
+    demos_per_path: int,
+    seed: int,
+    params: PolishTeacherParams | None = None,
+    env_kwargs: dict | None = None,
+) -> Recording:
     """(episode runner for :func:`demos.recorder.write_dataset`, the replay env it records, per-demo success).
 
     Demo j of path a uses env seed ``seed + 1000 * a_index + j`` and the teacher's variability from the same seed.
     """
     params = params or PolishTeacherParams()
-    kin = gym.make("force_envs/Polish-v0", robot=robot, control="kinesthetic", control_hz=RATE_HZ)
-    rep = gym.make("force_envs/Polish-v0", robot=robot, control="impedance", control_hz=RATE_HZ)
+    kw = {"robot": robot, "control_hz": RATE_HZ, **(env_kwargs or {})}
+    kin = gym.make("force_envs/Polish-v0", control="kinesthetic", **kw)
+    rep = gym.make("force_envs/Polish-v0", control="impedance", **kw)
     successes: list[bool] = []
 
     def run(recording_env: gym.Env) -> None:
@@ -178,4 +192,4 @@ def record_polish_demos(
                         break
                 successes.append(bool(info.get("is_success", False)))
 
-    return run, rep, successes
+    return Recording(run, rep, successes)

@@ -1,12 +1,15 @@
 """Speed figures: env steps per second, simulated seconds per wall second, and the ratio to raw ``mj_step``.
 
     python scripts/bench.py --task polish [--steps 2000] [--json out.json]
+    python scripts/bench.py --task peg_in_hole [--episodes 2]   # any key of demos.teachers.TEACHERS
     python scripts/bench.py --section lfd      # per-step and fit times of the LfD models (policies.benchmark)
 
-For each robot (Jaco, floating) and control rate, the env runs a polishing stroke in contact (impedance mode,
-~11 N while sliding along the path). "raw" is the time spent inside ``mj_step`` during that same run (same model,
-substeps and trajectory), so ratio = env wall time / raw wall time is the cost of everything the env adds
-(target <= 1.25; >= 150 simulated s per wall s with the Jaco). Run on an idle machine; figures are for one core.
+Polish: for each robot (Jaco, floating) and control rate (20, 125 Hz), the env runs a polishing stroke in contact
+(impedance mode, ~11 N while sliding along the path). Other tasks: for each robot, the task's scripted teacher
+runs ``--episodes`` demonstrations (every env it steps, at the teacher's rate; the teacher's own Python is not
+counted). "raw" is the time spent inside ``mj_step`` during that same run (same model, substeps and trajectory), so
+ratio = env wall time / raw wall time is the cost of everything the env adds (target <= 1.25; >= 150 simulated s
+per wall s with the Jaco). Run on an idle machine; figures are for one core.
 """
 
 from __future__ import annotations
@@ -24,9 +27,66 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 import force_envs  # noqa: E402,F401
 import force_envs.env as env_module  # noqa: E402
+from demos.teachers import TEACHERS  # noqa: E402
 from force_envs.control.action_modes import Impedance  # noqa: E402
 from force_envs.control.command import ImpedanceCommand  # noqa: E402
 from scripts._common import write_json  # noqa: E402
+
+
+class _StepTimer:
+    """Times every ``ForceEnv.step`` and every ``mj_step`` inside it while active (patches, restored on exit)."""
+
+    def __enter__(self) -> _StepTimer:
+        self.env_s = self.mj_s = 0.0
+        self.steps = 0
+        self.sim_s = 0.0
+        self._mj_step, self._env_step = mujoco.mj_step, env_module.ForceEnv.step
+        timer = self
+
+        def mj_step(m, d, nstep=1):
+            t = time.perf_counter()
+            timer._mj_step(m, d, nstep=nstep)
+            timer.mj_s += time.perf_counter() - t
+
+        def env_step(env, action):
+            t = time.perf_counter()
+            out = timer._env_step(env, action)
+            timer.env_s += time.perf_counter() - t
+            timer.steps += 1
+            timer.sim_s += env.dt
+            return out
+
+        env_module.mujoco.mj_step = mj_step
+        env_module.ForceEnv.step = env_step
+        return self
+
+    def __exit__(self, *exc) -> None:
+        env_module.mujoco.mj_step = self._mj_step
+        env_module.ForceEnv.step = self._env_step
+
+    def figures(self) -> dict:
+        return {
+            "env_steps_per_s": self.steps / self.env_s,
+            "sim_s_per_wall_s": self.sim_s / self.env_s,
+            "raw_sim_s_per_wall_s": self.sim_s / self.mj_s,
+            "ratio_env_to_raw": self.env_s / self.mj_s,
+        }
+
+
+def bench_teacher(task: str, robot: str, episodes: int) -> dict:
+    """Time the env steps of ``episodes`` teacher demonstrations of ``task`` on ``robot`` (seed 0)."""
+    from demos.teachers import record
+
+    run, env, successes = record(task, robot, episodes, seed=0)
+    with _StepTimer() as timer:
+        run(env)
+    return {
+        "robot": robot,
+        "control_hz": float(env.unwrapped.metadata["render_fps"]),
+        "steps": timer.steps,
+        **timer.figures(),
+        "teacher_success": float(np.mean(successes)),
+    }
 
 
 def bench_polish(robot: str, control_hz: float, steps: int) -> dict:
@@ -53,42 +113,25 @@ def bench_polish(robot: str, control_hz: float, steps: int) -> dict:
     ]
     for _ in range(int(control_hz)):  # one second to settle into contact at the path start
         env.step(actions[0])
-    inside = [0.0]
-    mj_step = mujoco.mj_step
-
-    def timed(m, d, nstep=1):
-        t = time.perf_counter()
-        mj_step(m, d, nstep=nstep)
-        inside[0] += time.perf_counter() - t
-
-    env_module.mujoco.mj_step = timed
     contact = 0
-    try:
-        t0 = time.perf_counter()
+    with _StepTimer() as timer:
         for a in actions:
-            info = env.step(a)[4]
-            contact += info["in_contact"]
-        env_wall = time.perf_counter() - t0
-    finally:
-        env_module.mujoco.mj_step = mj_step
-    sim_s = steps * base.dt
+            contact += env.step(a)[4]["in_contact"]
     return {
         "robot": robot,
         "control_hz": control_hz,
-        "env_steps_per_s": steps / env_wall,
-        "sim_s_per_wall_s": sim_s / env_wall,
-        "raw_sim_s_per_wall_s": sim_s / inside[0],
-        "raw_mj_steps_per_s": steps * base.n_substeps / inside[0],
-        "ratio_env_to_raw": env_wall / inside[0],
+        "steps": timer.steps,
+        **timer.figures(),
         "contact_fraction": contact / steps,
     }
 
 
 def main(argv: list[str] | None = None) -> dict:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--task", choices=("polish",), default="polish")
+    parser.add_argument("--task", choices=sorted(TEACHERS), default="polish")
     parser.add_argument("--section", choices=("env", "lfd"), default="env")
-    parser.add_argument("--steps", type=int, default=2000)
+    parser.add_argument("--steps", type=int, default=2000, help="polish: env steps per row")
+    parser.add_argument("--episodes", type=int, default=2, help="other tasks: teacher demonstrations per robot")
     parser.add_argument("--json", default=None)
     args = parser.parse_args(argv)
     if args.section == "lfd":
@@ -100,15 +143,20 @@ def main(argv: list[str] | None = None) -> dict:
             print(f"{key:28s} {value:10.2f} {unit}")
         write_json(args.json, {"section": "lfd", "timings": timings})
         return timings
-    rows = [bench_polish(r, hz, args.steps) for r in ("jaco", "floating") for hz in (20.0, 125.0)]
+    if args.task == "polish":
+        rows = [bench_polish(r, hz, args.steps) for r in ("jaco", "floating") for hz in (20.0, 125.0)]
+        extra, unit = "contact_fraction", "contact"
+    else:
+        rows = [bench_teacher(args.task, r, args.episodes) for r in ("jaco", "floating")]
+        extra, unit = "teacher_success", "success"
     print(
         f"{'robot':9s} {'Hz':>5s} {'env steps/s':>12s} {'sim s/wall s':>13s} {'raw sim s/s':>12s} {'ratio':>6s}"
-        f" {'contact':>8s}"
+        f" {unit:>8s}"
     )
     for r in rows:
         print(
             f"{r['robot']:9s} {r['control_hz']:5.0f} {r['env_steps_per_s']:12.0f} {r['sim_s_per_wall_s']:13.1f} "
-            f"{r['raw_sim_s_per_wall_s']:12.1f} {r['ratio_env_to_raw']:6.2f} {100 * r['contact_fraction']:7.0f}%"
+            f"{r['raw_sim_s_per_wall_s']:12.1f} {r['ratio_env_to_raw']:6.2f} {100 * r[extra]:7.0f}%"
         )
     figures = {"task": args.task, "rows": rows}
     write_json(args.json, figures)
