@@ -1,11 +1,12 @@
 """Train an RL baseline (stable-baselines3 SAC) on a task, optionally warm-started from teacher demonstrations.
 
     python scripts/train.py --task polish --steps 20000 --control-hz 125 --demos datasets --out results/sac_polish
+    python scripts/train.py --task door_lever_handle --steps 20000   # any key of demos.teachers.TEACHERS
 
 With ``--demos``, the replay buffer is seeded with the recorded demonstrations re-expressed in the agent's action
-mode (``policies.rl``); they were recorded at 125 Hz, so use ``--control-hz 125`` with them. Needs the ``rl``
-extra (torch, stable-baselines3). Prints the evaluation metrics of the trained agent (deterministic, held-out
-seeds).
+mode (``policies.rl``); use ``--control-hz`` equal to the rate they were recorded at (125 Hz for most tasks).
+Needs the ``rl`` extra (torch, stable-baselines3). Prints the evaluation metrics of the trained agent
+(deterministic, held-out seeds): every scalar the task reports at the episode end.
 """
 
 from __future__ import annotations
@@ -22,30 +23,32 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 import force_envs  # noqa: E402,F401
 from demos.recorder import load_dataset  # noqa: E402
+from demos.teachers import TEACHERS  # noqa: E402
 from policies.rl import demo_transitions, seed_replay_buffer  # noqa: E402
 from scripts._common import write_json  # noqa: E402
-from scripts.record_demos import DATASET_IDS  # noqa: E402
-
-ENV_IDS = {"polish": "force_envs/Polish-v0"}
-METRICS = ("force_in_band", "force_rmse", "progress", "is_success")
 
 
 def evaluate(model, env: gym.Env, episodes: int, seed: int) -> dict[str, float]:
-    rows = []
+    """Mean over ``episodes`` held-out episodes of every scalar the task reports at the episode end."""
+    rows: list[dict[str, float]] = []
     for i in range(episodes):
         obs, _ = env.reset(seed=seed + i)
         while True:
             action, _ = model.predict(obs, deterministic=True)
             obs, _, terminated, truncated, info = env.step(action)
             if terminated or truncated:
-                rows.append([float(info.get(k, np.nan)) for k in METRICS])
+                rows.append({k: float(v) for k, v in info.items() if np.isscalar(v) and not isinstance(v, str)})
                 break
-    return dict(zip(METRICS, np.nanmean(np.asarray(rows), axis=0).tolist(), strict=True))
+    means = {}
+    for k in sorted(set().union(*rows)):
+        finite = [r[k] for r in rows if np.isfinite(r.get(k, np.nan))]
+        means[k] = float(np.mean(finite)) if finite else float("nan")
+    return means
 
 
 def main(argv: list[str] | None = None) -> dict:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--task", choices=sorted(ENV_IDS), default="polish")
+    parser.add_argument("--task", choices=sorted(TEACHERS), default="polish")
     parser.add_argument("--robot", choices=("jaco", "floating"), default="floating")
     parser.add_argument("--control", choices=("delta_pose", "variable_impedance"), default="delta_pose")
     parser.add_argument("--control-hz", type=float, default=20.0)
@@ -58,8 +61,9 @@ def main(argv: list[str] | None = None) -> dict:
     args = parser.parse_args(argv)
     from stable_baselines3 import SAC
 
+    info = TEACHERS[args.task]
     make = lambda: gym.make(  # noqa: E731
-        ENV_IDS[args.task], robot=args.robot, control=args.control, control_hz=args.control_hz
+        info.env_id, robot=args.robot, control=args.control, control_hz=args.control_hz, **dict(info.env_kwargs)
     )
     env = make()
     model = SAC(
@@ -72,7 +76,7 @@ def main(argv: list[str] | None = None) -> dict:
     )
     seeded = 0
     if args.demos:
-        ds = load_dataset(DATASET_IDS[args.task], args.demos)
+        ds = load_dataset(info.dataset_id, args.demos)
         rate = ds.recover_environment().unwrapped.metadata["render_fps"]
         if abs(rate - args.control_hz) > 1e-6:
             raise SystemExit(f"demos were recorded at {rate} Hz; train with --control-hz {rate} to use them")
