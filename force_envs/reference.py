@@ -8,8 +8,10 @@ the force error norm (N), and average over the demonstrations.
 Tasks that report these figures (Button, Door, Iron) accept a :class:`DemoReference` through
 ``env.reset(options={"reference": ref})`` (kept until another is given) and add ``pos_rmse``, ``rot_rmse_deg``
 and ``force_rmse_demo`` to the episode metrics; without one those are NaN. :func:`reference_from_episodes` builds one
-from Minari episodes (``dataset.iterate_episodes()``). Force is the compensated F/T reading in the base frame
-(``wrench_world[:3]``), as the paper measured its own with its F/T sensor.
+from Minari episodes (``dataset.iterate_episodes()``); a recorded episode's first observation is the reset one, so a
+task's :class:`ReproductionLog` starts with the reset pose (at rest, zero force) and then logs one row per step.
+Force is the compensated F/T reading in the base frame (``wrench_world[:3]``), as the paper measured its own with
+its F/T sensor.
 """
 
 from __future__ import annotations
