@@ -5,7 +5,10 @@
 robot-side fields: ``is_success`` and the executed motion re-expressed in the RL action modes
 (``action_delta_pose`` (6,), ``action_variable_impedance`` (12,): the step of the commanded target, and for
 VICES the commanded stiffness clipped to its range) so a dataset can seed behaviour cloning and replay buffers of
-a ``delta_pose`` or ``variable_impedance`` agent at the recording rate. They re-express the motion, not the force:
+a ``delta_pose`` or ``variable_impedance`` agent at the recording rate. When the env's tool has a gripper, the
+gripper command (the action's trailing dimension, seed 004's foot pedal: +1 open, -1 closed) is stored as ``pedal``
+(1,) and appended to both re-expressed actions, which then have the env's 7 and 13 dimensions of those modes.
+They re-express the motion, not the force:
 replayed at those modes' stiffness (1500 N/m, or at most 5000 N/m) the same targets press less than the
 teacher's 50 kN/m replay did. Ground-truth fields such as
 ``contact_force_true`` never reach the file.
@@ -39,13 +42,18 @@ class RobotLogWrapper(gym.Wrapper):
             raise ValueError("record demonstrations with privileged=False: datasets hold only what a robot logs")
         self._delta = DeltaPose(base.dt, base.mode.limits)
         self._vices = VariableImpedance(base.dt, base.mode.limits)
+        self._gripper = getattr(base, "gripper", None) is not None
 
-    def _info(self, success: bool, delta: np.ndarray, vices: np.ndarray) -> dict:
-        return {
+    def _info(self, success: bool, delta: np.ndarray, vices: np.ndarray, pedal: float = 1.0) -> dict:
+        extra = [pedal] if self._gripper else []
+        info = {
             "is_success": bool(success),
-            "action_delta_pose": delta.astype(np.float32),
-            "action_variable_impedance": vices.astype(np.float32),
+            "action_delta_pose": np.r_[delta, extra].astype(np.float32),
+            "action_variable_impedance": np.r_[vices, extra].astype(np.float32),
         }
+        if self._gripper:
+            info["pedal"] = np.array([pedal], dtype=np.float32)
+        return info
 
     def _target(self) -> tuple[np.ndarray, np.ndarray]:
         """The commanded target pose; in kinesthetic mode (no target) the TCP itself."""
@@ -65,12 +73,14 @@ class RobotLogWrapper(gym.Wrapper):
         target = self._target()
         delta = self._delta.encode_delta(*self._prev, *target)
         a = np.asarray(action, dtype=float)
+        arm = a[:-1] if self._gripper else a
         limits = self.env.unwrapped.mode.limits
         default = (np.full(3, limits.stiffness_pos), np.full(3, limits.stiffness_rot))
-        k_pos, k_rot = (a[7:10], a[14:17]) if a.shape == (24,) else default
+        k_pos, k_rot = (arm[7:10], arm[14:17]) if arm.shape == (24,) else default
         vices = np.concatenate([delta, self._vices.normalise(k_pos, k_rot)])
         self._prev = target
-        return obs, reward, terminated, truncated, self._info(info.get("is_success", False), delta, vices)
+        pedal = float(np.clip(a[-1], -1.0, 1.0)) if self._gripper else 1.0
+        return obs, reward, terminated, truncated, self._info(info.get("is_success", False), delta, vices, pedal)
 
 
 class EpisodeLog(gym.Wrapper):

@@ -16,14 +16,20 @@ key                 shape      meaning
                                floating: free-joint position (3) and quaternion (4)
 ``joint_vel``       (6,)       joint velocities (rad/s; floating: linear then angular velocity)
 ``time``            (1,)       elapsed episode time (s)
+``gripper``         (1,)       only with a gripper tool: opening between the finger pads (m)
 task keys                      the task's public inputs (see the task's docstring)
 ``priv_*``                     hidden task state, only with ``privileged=True``
 ==================  =========  =================================================================================
 
-Action: see :mod:`force_envs.control.action_modes` (``control=`` keyword). ``info`` always has ``is_success`` and
-``physics_diverged``; the task's metrics are added when the episode ends (terminated or truncated), with
-``energy`` (J): seed 000 eq. 10 with the joint mechanical power sum_i |tau_i qdot_i| standing in for U_i I_i,
-sampled once per control step (hinge joints; for the floating robot its free joint's generalised forces).
+Action: see :mod:`force_envs.control.action_modes` (``control=`` keyword). When the task's tool has a
+:class:`~force_envs.sim.tool.Gripper`, every mode's action gets one more trailing dimension in [-1, 1], the gripper
+command (seed 004's pedal: +1 open, -1 closed, see :meth:`Gripper.finger_target`); the gravity compensation of the
+wrench then includes the fingers' mass (they hang below the sensor). Without a gripper nothing changes.
+
+``info`` always has ``is_success`` and ``physics_diverged``; the task's metrics are added when the episode ends
+(terminated or truncated), with ``energy`` (J): seed 000 eq. 10 with the joint mechanical power
+sum_i |tau_i qdot_i| standing in for U_i I_i, sampled once per control step (hinge joints; for the floating robot
+its free joint's generalised forces).
 """
 
 from __future__ import annotations
@@ -42,7 +48,7 @@ from force_envs.sim.kinematics import solve_site_ik
 from force_envs.sim.robot import FLANGE, JACO_HOME, JointParams
 from force_envs.sim.rotations import CONJ, quat_mul
 from force_envs.sim.scene import build_scene, compile_scene
-from force_envs.sim.tool import FLANGE_TO_TOOL_QUAT, TCP_SITE
+from force_envs.sim.tool import FLANGE_TO_TOOL_QUAT, GRIPPER_FINGERS, TCP_SITE
 from force_envs.task import StepState, Task
 
 #: MuJoCo resets the simulation silently when one of these fires (DESIGN.md); we end the episode with a flag.
@@ -54,6 +60,12 @@ _DIVERGENCE = [
 
 def _box(shape: tuple[int, ...]) -> spaces.Box:
     return spaces.Box(-np.inf, np.inf, shape=shape, dtype=np.float64)
+
+
+def _with_gripper_dim(space: spaces.Box) -> spaces.Box:
+    """``space`` with one more trailing dimension in [-1, 1] (the gripper command)."""
+    low, high = np.r_[space.low, -1.0], np.r_[space.high, 1.0]
+    return spaces.Box(low.astype(np.float32), high.astype(np.float32), dtype=np.float32)
 
 
 class ForceEnv(gym.Env):
@@ -109,7 +121,12 @@ class ForceEnv(gym.Env):
         task.bind(self.model)
 
         self.mode = make_mode(control, self.dt, task.limits)
-        self.action_space = self.mode.space
+        self.gripper = task.tool.gripper
+        self.action_space = self.mode.space if self.gripper is None else _with_gripper_dim(self.mode.space)
+        if self.gripper is not None:
+            m = self.model
+            self._grip_ctrl = np.array([m.actuator_ctrladr[m.actuator(n).id] for n in GRIPPER_FINGERS])
+            self._grip_q = np.array([m.jnt_qposadr[m.joint(n).id] for n in GRIPPER_FINGERS])
         self.controller = ImpedanceController(self.model, self.dt)
         self.sensor = FTSensor(self.model, self.data, ft_noise or FTNoise(), self.dt)
         self.max_episode_seconds = max_episode_seconds or task.max_episode_seconds
@@ -144,6 +161,8 @@ class ForceEnv(gym.Env):
             "joint_vel": _box((6,)),
             "time": _box((1,)),
         }
+        if self.gripper is not None:
+            obs["gripper"] = _box((1,))
         obs.update(task.public_spaces())
         if privileged:
             obs.update(task.privileged_spaces())
@@ -171,6 +190,8 @@ class ForceEnv(gym.Env):
         command = self.mode.reset(*self.controller.tcp_pose(d))
         self.controller.reset(d, command)
         self.controller.apply_hand_wrench(d, np.zeros(6))
+        if self.gripper is not None:
+            d.ctrl[self._grip_ctrl] = self.gripper.finger_target(1.0)  # open
         mujoco.mj_forward(m, d)
         self.sensor.reset(d, self.np_random)
         self._steps = 0
@@ -214,10 +235,13 @@ class ForceEnv(gym.Env):
         a = np.clip(a, self.action_space.low, self.action_space.high)
         m, d = self.model, self.data
         state = self._state
-        command = self.mode.command(a, state.tcp_pos, state.tcp_quat)
+        arm = a if self.gripper is None else a[:-1]
+        command = self.mode.command(arm, state.tcp_pos, state.tcp_quat)
         self.controller.apply(d, command)
         if self.mode.kinesthetic:
-            self.controller.apply_hand_wrench(d, a)
+            self.controller.apply_hand_wrench(d, arm)
+        if self.gripper is not None:
+            d.ctrl[self._grip_ctrl] = self.gripper.finger_target(float(a[-1]))
         mujoco.mj_step(m, d, nstep=self.n_substeps)
         self._steps += 1
         diverged = self._divergence_count() > self._warnings
@@ -277,6 +301,8 @@ class ForceEnv(gym.Env):
             "joint_vel": d.qvel[self._dofs].copy(),
             "time": np.array([s.time]),
         }
+        if self.gripper is not None:
+            obs["gripper"] = np.array([self.gripper.opening(*d.qpos[self._grip_q])])
         obs.update(self.task.public_obs())
         if self.privileged:
             obs.update(self.task.privileged_obs(s))
