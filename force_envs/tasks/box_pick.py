@@ -191,6 +191,9 @@ class BoxPickTask(Task):
 
     # -- scene -----------------------------------------------------------------------------------------------
     def add_fixtures(self, spec: mujoco.MjSpec) -> None:
+        # Resting boxes sleep (MuJoCo islands) until something touches them: 4 free boxes with ~16 resting contacts
+        # cost ~51 us per physics step awake; with sleep a teacher episode's raw physics ran 59 -> 87 sim s/s.
+        spec.option.enableflags |= int(mujoco.mjtEnableBit.mjENBL_SLEEP)
         world = spec.worldbody
         marker = world.add_geom(
             name="place_marker",
