@@ -6,10 +6,12 @@ the common time span (the shorter of the two) of the position error norm (m), th
 the force error norm (N), and average over the demonstrations.
 
 Tasks that report these figures (Button, Door, Iron) accept a :class:`DemoReference` through
-``env.reset(options={"reference": ref})`` (kept until another is given) and add ``pos_rmse``, ``rot_rmse_deg``
+``env.reset(options={"reference": ref})`` (kept until another is given, ``None`` clears it;
+:func:`reference_from_options`) and add ``pos_rmse``, ``rot_rmse_deg``
 and ``force_rmse_demo`` to the episode metrics; without one those are NaN. :func:`reference_from_episodes` builds one
-from Minari episodes (``dataset.iterate_episodes()``); a recorded episode's first observation is the reset one, so a
-task's :class:`ReproductionLog` starts with the reset pose (at rest, zero force) and then logs one row per step.
+from Minari episodes (``dataset.iterate_episodes()``); a recorded episode's first observation is the reset one, so the
+reference skips a recorded episode's reset observation, and a task's :class:`ReproductionLog` logs one row per
+control step: row k of both is the state after step k + 1.
 Force is the compensated F/T reading in the base frame (``wrench_world[:3]``), as the paper measured its own with
 its F/T sensor.
 """
@@ -45,14 +47,25 @@ class DemoReference:
 
 
 def reference_from_episodes(episodes: Iterable) -> DemoReference:
-    """A :class:`DemoReference` from Minari episodes (``observations`` with tcp_pos, tcp_quat, wrench_world)."""
+    """A :class:`DemoReference` from Minari episodes (``observations`` with tcp_pos, tcp_quat, wrench_world), each
+    without its reset observation (see the module docstring)."""
     pos, quat, force = [], [], []
     for ep in episodes:
         obs = ep.observations
-        pos.append(np.asarray(obs["tcp_pos"], dtype=float))
-        quat.append(np.asarray(obs["tcp_quat"], dtype=float))
-        force.append(np.asarray(obs["wrench_world"], dtype=float)[:, :3])
+        pos.append(np.asarray(obs["tcp_pos"][1:], dtype=float))
+        quat.append(np.asarray(obs["tcp_quat"][1:], dtype=float))
+        force.append(np.asarray(obs["wrench_world"][1:, :3], dtype=float))
     return DemoReference(tuple(pos), tuple(quat), tuple(force))
+
+
+def reference_from_options(options: dict, current: DemoReference | None) -> DemoReference | None:
+    """The reference a reset's ``options["reference"]`` sets (``None`` clears it), else ``current``."""
+    if "reference" not in options:
+        return current
+    ref = options["reference"]
+    if ref is not None and not isinstance(ref, DemoReference):
+        raise ValueError(f"options['reference'] must be a DemoReference or None, got {type(ref).__name__}")
+    return ref
 
 
 class ReproductionLog:
@@ -69,6 +82,7 @@ class ReproductionLog:
         self.n = 0
 
     def reset(self) -> None:
+        """Start a new episode's log."""
         self.n = 0
 
     def append(self, pos: np.ndarray, quat: np.ndarray, force: np.ndarray) -> None:

@@ -65,9 +65,7 @@ def test_save_load_round_trip(mixture, tmp_path):
     assert isinstance(loaded, ContactMixture)
     F = np.linspace(0, 30, 31)[:, None] * np.ones(3)
     np.testing.assert_array_equal(loaded.contact_probability(F), mixture.contact_probability(F))
-    stiff = ContactStiffness.from_state_forces(
-        mixture, np.array([[0.0, 0.0, 0.0], [9.0, 15.0, 6.0]]), 0.0, 2000.0
-    )
+    stiff = ContactStiffness.from_state_forces(mixture, np.array([[0.0, 0.0, 0.0], [9.0, 15.0, 6.0]]), 0.0, 2000.0)
     back = policies.load(policies.save(stiff, tmp_path / "stiff"))
     h = np.array([0.3, 0.7])
     np.testing.assert_array_equal(back.stiffness(h), stiff.stiffness(h))

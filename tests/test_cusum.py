@@ -67,9 +67,7 @@ def test_batch_equals_online_and_lindley_form():
     np.testing.assert_array_equal(online, contact_alarms(v, f, DRIFT, THRESHOLD, ceiling=THRESHOLD + 1.0))
     phi = np.einsum("ij,ij->i", v, f)
     s = np.cumsum(-phi - DRIFT)
-    np.testing.assert_allclose(
-        cusum_statistic(phi, DRIFT), s - np.minimum(0.0, np.minimum.accumulate(s)), atol=1e-9
-    )
+    np.testing.assert_allclose(cusum_statistic(phi, DRIFT), s - np.minimum(0.0, np.minimum.accumulate(s)), atol=1e-9)
 
 
 def test_threshold_inverts_arl_and_validation(tmp_path):

@@ -167,9 +167,11 @@ def test_metrics_at_episode_end_and_rmse_against_a_reference():
     turned = np.rad2deg(2 * np.arccos(np.abs(quat @ tool_down_quat()).clip(0, 1)))
     assert turned.max() > 20.0  # the hand turns with the lever (seed 003: the demonstrations change orientation)
     force = np.array([o["wrench_world"][:3] for o in tape.obs])
-    # The same hand wrenches replayed against their own recording: zero error; against a shifted one: the shift.
+    # The same hand wrenches replayed against their own recording (without its reset observation, as
+    # reference_from_episodes does): zero error; against a shifted one: the shift.
     for shift in (0.0, 0.01):
-        env.reset(seed=4, options={"reference": DemoReference((pos + shift,), (quat,), (force,))})
+        ref = DemoReference((pos[1:] + shift,), (quat[1:],), (force[1:],))
+        env.reset(seed=4, options={"reference": ref})
         info = _replay(env, tape.actions)
         assert info["pos_rmse"] == pytest.approx(shift * np.sqrt(3), abs=2e-4)
         assert info["rot_rmse_deg"] < 0.05 and info["force_rmse_demo"] < 0.05

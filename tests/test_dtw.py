@@ -56,9 +56,7 @@ def test_sakoe_chiba_band_restricts_path():
 def test_medoid_of_known_set():
     offsets = [0.0, 0.1, 0.2, 0.3, 0.4]
     order = [3, 0, 4, 2, 1]  # the middle offset (0.2) is at position 3
-    demos = [
-        _signal(np.linspace(0, 1, 100 + 10 * i) ** (1 + 0.1 * i)) + offsets[o] for i, o in enumerate(order)
-    ]
+    demos = [_signal(np.linspace(0, 1, 100 + 10 * i) ** (1 + 0.1 * i)) + offsets[o] for i, o in enumerate(order)]
     assert medoid_index(demos) == 3
     D = distance_matrix(demos)
     np.testing.assert_allclose(D, D.T)
@@ -104,9 +102,7 @@ def test_bad_input_raises(call):
 
 def test_demo_sized_alignment_time():
     rng = np.random.default_rng(1)
-    demos = [
-        _signal(np.linspace(0, 1, n) ** 1.2) + 0.01 * rng.standard_normal((n, 3)) for n in (950, 1000, 1050)
-    ]
+    demos = [_signal(np.linspace(0, 1, n) ** 1.2) + 0.01 * rng.standard_normal((n, 3)) for n in (950, 1000, 1050)]
     demos += [_signal(np.linspace(0, 1, n)) for n in (980, 1020)]
     t0 = time.perf_counter()
     aligned, k = align_to_medoid(demos)

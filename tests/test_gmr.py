@@ -116,9 +116,7 @@ def test_save_load_round_trip(tmp_path):
     assert isinstance(back, GaussianMixtureModel) and back.covariance_type == gmm.covariance_type
     for name in ("weights", "means", "covariances"):
         np.testing.assert_array_equal(getattr(back, name), getattr(gmm, name))
-    np.testing.assert_allclose(
-        back.condition(X[:5, :1], [0], [1, 2])[0], gmm.condition(X[:5, :1], [0], [1, 2])[0]
-    )
+    np.testing.assert_allclose(back.condition(X[:5, :1], [0], [1, 2])[0], gmm.condition(X[:5, :1], [0], [1, 2])[0])
 
 
 def test_diag_covariance_type_converts_to_full():
@@ -135,9 +133,7 @@ def test_diag_covariance_type_converts_to_full():
         lambda: fit_gmm(np.zeros(5)),
         lambda: fit_gmm(np.zeros((1, 2))),
         lambda: fit_gmm(np.zeros((5, 2)), k_range=[10]),
-        lambda: GaussianMixtureModel.from_params(
-            np.array([0.5, 0.4]), np.zeros((2, 2)), np.stack([np.eye(2)] * 2)
-        ),
+        lambda: GaussianMixtureModel.from_params(np.array([0.5, 0.4]), np.zeros((2, 2)), np.stack([np.eye(2)] * 2)),
         lambda: GaussianMixtureModel.from_params(np.ones(1), np.zeros((1, 2)), -np.eye(2)[None]),
         lambda: GaussianMixtureModel.from_params(np.ones(1), np.zeros((1, 2)), np.eye(3)[None]),
         lambda: GaussianMixtureModel.from_params(np.ones(1), np.zeros((1, 2)), np.eye(2)[None]).condition(

@@ -121,9 +121,7 @@ def test_score_equals_brute_force_enumeration(A, pi):
 
 def test_forward_filter_equals_brute_force_filtering_posterior():
     rng = np.random.default_rng(2)
-    model = _tiny_model(
-        np.array([[0, 0.7, 0.3], [0.4, 0, 0.6], [0.5, 0.5, 0]]), np.array([0.5, 0.3, 0.2]), rng
-    )
+    model = _tiny_model(np.array([[0, 0.7, 0.3], [0.4, 0, 0.6], [0.5, 0.5, 0]]), np.array([0.5, 0.3, 0.2]), rng)
     Z = rng.standard_normal((6, 2))
     filt = HSMMForwardFilter(model)
     for t in range(1, len(Z) + 1):

@@ -92,9 +92,7 @@ def test_expm_skew_matches_scipy_and_contact_velocity_eq3():
     np.testing.assert_allclose(skew(np.array([1.0, 2, 3])) @ [4.0, 5, 6], np.cross([1.0, 2, 3], [4.0, 5, 6]))
     # Tool tip 0.1 m along the end-effector x axis, end effector yawed by 90 deg, spinning at 1 rad/s about z.
     rotation = np.array([[0.0, -1, 0], [1, 0, 0], [0, 0, 1]])
-    tip_v = contact_point_velocity(
-        np.array([0.01, 0, 0]), np.array([0, 0, 1.0]), rotation, np.array([0.1, 0, 0])
-    )
+    tip_v = contact_point_velocity(np.array([0.01, 0, 0]), np.array([0, 0, 1.0]), rotation, np.array([0.1, 0, 0]))
     np.testing.assert_allclose(tip_v, [0.01 - 0.1, 0.0, 0.0])
 
 

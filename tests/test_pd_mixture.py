@@ -165,9 +165,7 @@ def test_demo_sized_fit_and_step_time():
     for m in range(5):
         u = np.linspace(0, 1, 1000 + 10 * m)
         positions.append(_base(u) + 1e-3 * rng.standard_normal((len(u), 3)))
-        forces.append(
-            np.stack([0 * u, 0 * u, -10 * np.sin(np.pi * u)], axis=1) + rng.standard_normal((len(u), 3))
-        )
+        forces.append(np.stack([0 * u, 0 * u, -10 * np.sin(np.pi * u)], axis=1) + rng.standard_normal((len(u), 3)))
     t0 = time.perf_counter()
     model = PDMixture.fit(positions, 0.002, forces=forces, n_states=15)
     fit_time = time.perf_counter() - t0

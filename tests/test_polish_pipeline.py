@@ -253,8 +253,14 @@ def test_controller_on_a_spring_surface_tracks_the_force_and_the_path():
         f = k_surface * depth
         world_force = f * geom_n  # external force on the tool, world frame
         wrench = np.r_[quaternion.to_matrix(quat).T @ world_force, np.zeros(3)]  # in the sensor (= TCP) frame
-        obs = {"time": np.array([k * dt]), "tcp_pos": tcp, "tcp_quat": quat, "wrench": wrench,
-               "path_points": pts, "path_normals": normals}
+        obs = {
+            "time": np.array([k * dt]),
+            "tcp_pos": tcp,
+            "tcp_quat": quat,
+            "wrench": wrench,
+            "path_points": pts,
+            "path_normals": normals,
+        }
         action, state = policy.predict(obs, state)
         tcp = 0.5 * tcp + 0.5 * action[:3].astype(float)  # first-order tracking of the target
         quat = action[3:7].astype(float)

@@ -170,9 +170,7 @@ def test_lowpass_is_first_order_butterworth_applied_forward_and_backward():
 def test_idle_removal_keeps_short_pauses_and_protected_samples():
     n = 200
     p = np.zeros((n, 3))
-    p[:, 0] = np.concatenate(
-        [np.zeros(50), np.linspace(0, 0.2, 50), np.full(10, 0.2), np.linspace(0.2, 0.4, 90)]
-    )
+    p[:, 0] = np.concatenate([np.zeros(50), np.linspace(0, 0.2, 50), np.full(10, 0.2), np.linspace(0.2, 0.4, 90)])
     protected = np.zeros(n, dtype=bool)
     protected[20:25] = True
     keep = active_samples(p, np.tile(Q_DOWN, (n, 1)), protected, RATE, 5e-3, 0.05, 0.5)

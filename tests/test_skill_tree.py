@@ -96,17 +96,13 @@ def test_exploration_direction_of_collinear_contacts(n_demos):
 
 def test_exploration_motion_cuts_the_approach_and_appends_the_eep():
     n, rate = 50, 20.0
-    x = np.stack(
-        [np.linspace(0.0, 0.45, n), np.linspace(0.0, 0.55, n)]
-    )  # 2 demos along +x, contact at the end
+    x = np.stack([np.linspace(0.0, 0.45, n), np.linspace(0.0, 0.55, n)])  # 2 demos along +x, contact at the end
     position = np.stack([x, np.zeros_like(x), np.full_like(x, 0.05)], axis=2)
     yaw = np.array([0.2, -0.2])  # contact orientations: +-0.2 rad about z, mean: none
     q = np.stack([np.cos(yaw / 2), 0 * yaw, 0 * yaw, np.sin(yaw / 2)], axis=1)
     orientation = np.broadcast_to(q[:, None], (2, n, 4))
     path = ExplorationPath(np.array([0.4, 0, 0.05]), np.array([0.6, 0, 0.05]), np.array([1.0, 0, 0]))
-    p, o = exploration_motion(
-        position, orientation, n - 1, path, rate, approach_radius=0.01, exploration_speed=0.05
-    )
+    p, o = exploration_motion(position, orientation, n - 1, path, rate, approach_radius=0.01, exploration_speed=0.05)
     cut = int(np.flatnonzero(np.abs(x[1] - 0.4) < 0.01)[0])  # demo 2 (faster) gets there first
     n_eep = int(np.ceil(0.2 / 0.05 * rate)) + 1
     assert p.shape == (2, cut + 1 + n_eep, 3) and o.shape == (2, cut + 1 + n_eep, 4)
@@ -178,9 +174,7 @@ def test_fit_skill_tree_learns_fig3_explores_and_round_trips(tmp_path):
     with pytest.raises(ValueError, match="not HE"):
         model.register_contact(2, grasp)
     loaded = load(save(model, tmp_path / "tree"))
-    assert isinstance(loaded, SkillTree) and [s.label for s in loaded.skills] == [
-        s.label for s in model.skills
-    ]
+    assert isinstance(loaded, SkillTree) and [s.label for s in loaded.skills] == [s.label for s in model.skills]
     for r in range(5):
         np.testing.assert_allclose(loaded.goal(r), model.goal(r))
         a, b = model.skills[r].dmp, loaded.skills[r].dmp

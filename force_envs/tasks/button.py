@@ -66,8 +66,7 @@ force of button and panel on the tool, from MuJoCo contact sensors), ``peak_forc
 Metrics (``info`` at the episode end): ``clicks``, ``clicked``, ``click_time`` (s, NaN if none), ``peak_force``
 (N), ``max_depth`` (m), and against the reference (NaN without one) ``pos_rmse`` (m), ``rot_rmse_deg`` (deg),
 ``force_rmse_demo`` (N): seed 003 Table II's position, orientation and force RMSE, by time from the episode start
-without alignment (:meth:`force_envs.reference.ReproductionLog.rmse`; the log starts with the reset pose and zero
-force, like the recorded reset observation).
+without alignment (:meth:`force_envs.reference.ReproductionLog.rmse`; one row per control step).
 
 Version history: v0 (this file) initial.
 """
@@ -81,7 +80,7 @@ import mujoco
 import numpy as np
 from gymnasium import spaces
 
-from force_envs.reference import DemoReference, ReproductionLog
+from force_envs.reference import DemoReference, ReproductionLog, reference_from_options
 from force_envs.sim.contact import RIGID_FIXTURE, VISUAL, ContactProfile, add_net_contact_sensor, set_contact
 from force_envs.sim.rotations import frame_quat
 from force_envs.sim.tool import TOOL_BODY, CompliantPad, Tool, ToolGeom
@@ -328,18 +327,13 @@ class ButtonTask(Task):
         self.depth = 0.0
         self.force_true = 0.0
         self._success = False
-        self.log.reset()
 
     def reset(self, model, data, rng, options):
-        if "reference" in options:
-            ref = options["reference"]
-            if ref is not None and not isinstance(ref, DemoReference):
-                raise ValueError(f"options['reference'] must be a DemoReference or None, got {type(ref).__name__}")
-            self.reference = ref
+        self.reference = reference_from_options(options, self.reference)
         self._new_episode()
         data.ctrl[self._detent_ctrl] = 1.0  # the detent's "activation": always on
         start = self.nominal + np.array(START_OFFSET) + rng.uniform(-START_JITTER, START_JITTER, 3)
-        self.log.append(start, TOOL_QUAT, self._zeros3)
+        self.log.reset()
         return start, TOOL_QUAT.copy()
 
     def public_obs(self) -> dict[str, np.ndarray]:

@@ -76,8 +76,8 @@ mechanism, from a simulator contact sensor, never from the F/T reading), ``in_co
 ``mean_force`` (N, true contact force; mean over in-contact steps), and seed 003 Table I's ``pos_rmse`` (m),
 ``rot_rmse_deg``, ``force_rmse_demo`` (N) against the demonstrations given as ``env.reset(options={"reference":
 DemoReference})`` (:mod:`force_envs.reference`; kept until another is given; NaN without one), ``is_success``.
-The reproduction log behind the RMSEs starts with the start pose at rest (zero force), as a recorded
-demonstration's first observation is the reset one, then one row per control step.
+The reproduction log behind the RMSEs has one row per control step (the reference skips a recorded episode's reset
+observation).
 
 Version history: v0 (this file) initial.
 """
@@ -92,7 +92,7 @@ import numpy as np
 from gymnasium import spaces
 
 from force_envs.control.action_modes import ModeLimits
-from force_envs.reference import DemoReference, ReproductionLog
+from force_envs.reference import DemoReference, ReproductionLog, reference_from_options
 from force_envs.sim.contact import (
     BIT_ARM,
     BIT_TOOL,
@@ -369,8 +369,7 @@ class DoorTask(Task):
         }
 
     def reset(self, model, data, rng, options):
-        if "reference" in options:
-            self.reference = options["reference"]
+        self.reference = reference_from_options(options, self.reference)
         self.spring_scale = float(rng.uniform(*SPRING_RANGE))
         model.jnt_stiffness[self._mech_jnt] = self.mech.spring * self.spring_scale
         self.unlatched = self.unlatched_ever = False
@@ -380,9 +379,9 @@ class DoorTask(Task):
         self._n_contact = 0
         self._phi = 0.0
         self._last = (0.0, 0.0, 0.0, False)  # (mechanism angle, door angle, force, in contact)
-        self.log.reset()
         start = np.asarray(self.mech.grasp) + (-START_BACKOFF, 0.0, 0.0) + rng.uniform(-1, 1, 3) * START_JITTER
         self._start = (start, tool_down_quat())
+        self.log.reset()
         return self._start
 
     def public_obs(self) -> dict[str, np.ndarray]:
@@ -450,8 +449,6 @@ class DoorTask(Task):
             self._force_sum += force
             self._n_contact += 1
         self._last = (angle, door, force, in_contact)
-        if self.log.n == 0:  # the episode start, as a recorded demonstration's first observation (at rest)
-            self.log.append(*self._start, np.zeros(3))
         self.log.append(state.tcp_pos, state.tcp_quat, state.wrench_world[:3])
         done = self._done(angle, door)
         phi = self._potential(angle, door)
