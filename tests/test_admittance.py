@@ -1,0 +1,150 @@
+"""The seed 002 teaching controller (force_envs.control.admittance) against closed forms and the policies' versions."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from force_envs.control.admittance import (
+    AdaptiveAdmittance,
+    AdmittanceParams,
+    ContactDetector,
+    NormalEstimator,
+    TeachingController,
+    normal_frame,
+    variable_damping,
+)
+from policies.cusum import Cusum
+from policies.normal_estimator import SurfaceNormalEstimator
+
+DT = 0.002
+FIXED = AdmittanceParams(alpha=0.0, rot_alpha=0.0)  # constant damping: eq. 1 alone
+
+
+def test_constant_force_gives_the_discrete_first_order_response():
+    adm = AdaptiveAdmittance(FIXED, DT)
+    adm.reset(np.zeros(3), np.array([1.0, 0, 0, 0]))
+    f = np.array([3.0, -1.0, 2.0])
+    m, d = FIXED.mass, FIXED.damping
+    r = (m / DT) / (m / DT + d)
+    pos = np.zeros(3)
+    for k in range(1, 400):
+        adm.step(np.r_[f, 0, 0, 0])
+        v = f / d * (1.0 - r**k)  # backward Euler of M dv/dt + D v = f
+        pos += DT * v
+        np.testing.assert_allclose(adm.linvel, v, rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(adm.pos, pos, rtol=1e-10)
+    np.testing.assert_allclose(adm.linvel, f / d, rtol=1e-3)  # 0.8 s = 8 time constants M / D
+
+
+def test_stiffness_settles_at_f_over_k():
+    params = AdmittanceParams(alpha=0.0, stiffness=500.0, damping=60.0)
+    adm = AdaptiveAdmittance(params, DT)
+    adm.reset(np.array([0.4, 0.0, 0.1]), np.array([1.0, 0, 0, 0]))
+    f = np.array([0.0, 5.0, -2.0])
+    for _ in range(5000):
+        adm.step(np.r_[f, 0, 0, 0])
+    np.testing.assert_allclose(adm.pos - adm.rest_pos, f / 500.0, atol=1e-9)
+
+
+def test_constant_torque_turns_the_tool_about_its_axis():
+    adm = AdaptiveAdmittance(FIXED, DT)
+    adm.reset(np.zeros(3), np.array([1.0, 0, 0, 0]))
+    mu, n = 0.05, 500
+    j, d = FIXED.rot_inertia, FIXED.rot_damping
+    r = (j / DT) / (j / DT + d)
+    angle = sum(DT * mu / d * (1.0 - r**k) for k in range(1, n + 1))
+    for _ in range(n):
+        adm.step(np.array([0, 0, 0, 0, 0, mu]))
+    np.testing.assert_allclose(adm.quat, [np.cos(angle / 2), 0, 0, np.sin(angle / 2)], atol=1e-12)
+    np.testing.assert_allclose(adm.pos, 0.0)
+
+
+def test_eq9_lowers_damping_when_pushing_along_the_motion_and_eq10_floors_it():
+    d0 = np.full(3, 30.0)
+    out = variable_damping(d0, 3.0, np.array([4.0, -4.0, 20.0]), np.array([0.1, 0.1, 0.1]), 12.0)
+    np.testing.assert_allclose(out, [18.0, 42.0, 12.0])  # along: 30 - 12; against: 30 + 12; floor 12
+    np.testing.assert_allclose(variable_damping(d0, 3.0, np.array([4.0, 0, 0]), np.zeros(3), 12.0), d0)
+
+
+def test_contact_turns_the_damping_eigenaxes_to_the_normal():
+    params = AdmittanceParams(alpha=0.0)
+    adm = AdaptiveAdmittance(params, DT)
+    adm.reset(np.zeros(3), np.array([1.0, 0, 0, 0]))
+    n = np.array([0.3, -0.2, 0.93])
+    n /= np.linalg.norm(n)
+    f = 2.0 * n + np.cross(n, [1.0, 0, 0])
+    for _ in range(3000):
+        adm.step(np.r_[f, 0, 0, 0], normal=n, in_contact=True, since_contact=1.0)
+    along = adm.linvel @ n
+    tangential = adm.linvel - along * n
+    np.testing.assert_allclose(along, 2.0 / params.contact_normal_damping, rtol=1e-6)
+    np.testing.assert_allclose(tangential, (f - 2.0 * n) / params.contact_tangent_damping, rtol=1e-6, atol=1e-15)
+    np.testing.assert_allclose(adm.frame[:, 2], n)
+    assert np.allclose(normal_frame(n).T @ normal_frame(n), np.eye(3))
+
+
+def test_impact_boosts_every_axis_then_returns_to_contact_values():
+    adm = AdaptiveAdmittance(AdmittanceParams(alpha=0.0), DT)
+    p = adm.params
+    np.testing.assert_allclose(adm.base_damping(True, 0.1)[0], p.boost_damping)
+    np.testing.assert_allclose(
+        adm.base_damping(True, p.boost_time)[0], [p.contact_tangent_damping] * 2 + [p.contact_normal_damping]
+    )
+    np.testing.assert_allclose(adm.base_damping(False, 3.0)[0], p.damping)
+
+
+def test_normal_estimator_matches_the_policies_estimator_sample_for_sample():
+    rng = np.random.default_rng(0)
+    ours, theirs = NormalEstimator(gamma=3000.0, beta=1.0), SurfaceNormalEstimator(gamma=3000.0, beta=1.0)
+    tilt = np.array([0.2, 0.0, -1.0]) / np.linalg.norm([0.2, 0.0, -1.0])
+    ours.step(np.array([0.0, 0.0, -0.02]), np.zeros(3), DT)
+    theirs.step(np.array([0.0, 0.0, -0.02]), np.zeros(3), DT)
+    basis = normal_frame(tilt)[:, :2]
+    for _ in range(2000):
+        v = basis @ rng.normal(0.0, 0.03, 2)  # sliding on the tilted plane
+        np.testing.assert_allclose(ours.step(v, np.zeros(3), DT), theirs.step(v, np.zeros(3), DT), atol=1e-13)
+    assert np.degrees(np.arccos(abs(ours.normal @ tilt))) < 2.0
+
+
+def test_contact_detector_is_the_cusum_of_eq8_then_latches_and_releases():
+    drift, threshold, ceiling = 0.0015, 0.01, 0.05
+    ours, theirs = ContactDetector(drift, threshold, ceiling), Cusum(drift, threshold, ceiling=ceiling)
+    v = np.array([0.0, 0.0, -0.01])
+    free = [np.array([0.0, 0.0, 0.05])] * 50  # tool inertia: phi = -0.5 mW, below the drift
+    impact = [np.array([0.0, 0.0, f]) for f in np.linspace(0.2, 1.5, 10)]
+    alarms = []
+    for f in free + impact:
+        alarms.append(ours.step(v, f, DT))
+        assert theirs.step(v, f) == alarms[-1]
+        assert ours.statistic == pytest.approx(theirs.statistic, abs=1e-15)
+    assert not any(alarms[:50]) and alarms[-1]
+    for _ in range(30):  # pressing at rest: phi = 0, the CUSUM decays but the contact holds
+        assert ours.step(np.zeros(3), np.array([0, 0, 5.0]), DT)
+    steps = int(np.ceil(ours.release_time / DT))
+    flags = [ours.step(np.array([0, 0, 0.01]), np.zeros(3), DT) for _ in range(steps + 1)]
+    assert all(flags[: steps - 1]) and not flags[-1]
+
+
+def test_teaching_controller_resets_the_estimate_on_each_contact():
+    ctrl = TeachingController(DT)
+    ctrl.reset(np.zeros(3), np.array([1.0, 0, 0, 0]))
+    v = np.array([0.0, 0.0, -0.01])
+    for f in np.linspace(0.2, 2.0, 20):
+        ctrl.step(np.r_[0, 0, f - 1.0, 0, 0, 0], v, np.array([0, 0, f]))
+    assert ctrl.in_contact
+    np.testing.assert_allclose(ctrl.normal, [0, 0, -1.0])  # inward: the approach velocity
+    assert ctrl.admittance.damping_pos.min() >= ctrl.admittance.params.boost_damping - 1e-9 - 3.0 * 2.0
+
+
+def test_bad_gains_raise():
+    with pytest.raises(ValueError, match="admittance"):
+        AdmittanceParams(mass=0.0)
+    with pytest.raises(ValueError, match="admittance"):
+        AdmittanceParams(damping=-1.0)
+    with pytest.raises(ValueError, match="threshold"):
+        ContactDetector(threshold=0.1, ceiling=0.05)
+    with pytest.raises(ValueError, match="gamma"):
+        NormalEstimator(gamma=0.0)
+    with pytest.raises(ValueError, match="dt"):
+        AdaptiveAdmittance(AdmittanceParams(), 0.0)
