@@ -12,11 +12,11 @@ from collections.abc import Callable
 
 import numpy as np
 
-from policies.cusum import Cusum
+from force_envs.control.cusum import Cusum
+from force_envs.control.normal_estimator import SurfaceNormalEstimator
 from policies.dmp import CartesianDMP
 from policies.gmr import fit_gmm
 from policies.hsmm import BeliefRegressor, HiddenSemiMarkovModel, HSMMForwardFilter, fit_hsmm
-from policies.normal_estimator import SurfaceNormalEstimator
 from policies.pd_mixture import PDMixture
 from policies.quaternion import exp as quat_exp
 

@@ -1,4 +1,4 @@
-"""The seed 002 teaching controller (force_envs.control.admittance) against closed forms and the policies' versions."""
+"""The seed 002 teaching controller (force_envs.control.admittance) against closed forms."""
 
 from __future__ import annotations
 
@@ -9,13 +9,12 @@ from force_envs.control.admittance import (
     AdaptiveAdmittance,
     AdmittanceParams,
     ContactDetector,
-    NormalEstimator,
     TeachingController,
     normal_frame,
     variable_damping,
 )
-from policies.cusum import Cusum
-from policies.normal_estimator import SurfaceNormalEstimator
+from force_envs.control.cusum import Cusum
+from force_envs.control.normal_estimator import SurfaceNormalEstimator
 
 DT = 0.002
 FIXED = AdmittanceParams(alpha=0.0, rot_alpha=0.0)  # constant damping: eq. 1 alone
@@ -94,19 +93,6 @@ def test_impact_boosts_every_axis_then_returns_to_contact_values():
     np.testing.assert_allclose(adm.base_damping(False, 3.0)[0], p.damping)
 
 
-def test_normal_estimator_matches_the_policies_estimator_sample_for_sample():
-    rng = np.random.default_rng(0)
-    ours, theirs = NormalEstimator(gamma=3000.0, beta=1.0), SurfaceNormalEstimator(gamma=3000.0, beta=1.0)
-    tilt = np.array([0.2, 0.0, -1.0]) / np.linalg.norm([0.2, 0.0, -1.0])
-    ours.step(np.array([0.0, 0.0, -0.02]), np.zeros(3), DT)
-    theirs.step(np.array([0.0, 0.0, -0.02]), np.zeros(3), DT)
-    basis = normal_frame(tilt)[:, :2]
-    for _ in range(2000):
-        v = basis @ rng.normal(0.0, 0.03, 2)  # sliding on the tilted plane
-        np.testing.assert_allclose(ours.step(v, np.zeros(3), DT), theirs.step(v, np.zeros(3), DT), atol=1e-13)
-    assert np.degrees(np.arccos(abs(ours.normal @ tilt))) < 2.0
-
-
 def test_contact_detector_is_the_cusum_of_eq8_then_latches_and_releases():
     drift, threshold, ceiling = 0.0015, 0.01, 0.05
     ours, theirs = ContactDetector(drift, threshold, ceiling), Cusum(drift, threshold, ceiling=ceiling)
@@ -145,6 +131,6 @@ def test_bad_gains_raise():
     with pytest.raises(ValueError, match="threshold"):
         ContactDetector(threshold=0.1, ceiling=0.05)
     with pytest.raises(ValueError, match="gamma"):
-        NormalEstimator(gamma=0.0)
+        SurfaceNormalEstimator(gamma=0.0, beta=1.0)
     with pytest.raises(ValueError, match="dt"):
         AdaptiveAdmittance(AdmittanceParams(), 0.0)

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from policies.cusum import Cusum, contact_alarms, cusum_arl, cusum_statistic, cusum_threshold
+from force_envs.control.cusum import Cusum, contact_alarms, cusum_arl, cusum_statistic, cusum_threshold
 from policies.serialization import load, save
 
 SPEED = 0.05  # m/s, approach along -z

@@ -2,10 +2,10 @@
 
 The block of seed 002 Fig. 3 as three small parts and the controller that wires them:
 
-* :class:`ContactDetector`: non-restarting CUSUM on the contact power ``phi = p_dot_tip^T f_tip`` (seed 002 eq. 8),
-  latched, with a force-based release (below).
-* :class:`NormalEstimator`: the norm-preserving surface-normal estimator of seed 002 eqs. 6-7 (eqs. 2-5 in
-  continuous time).
+* :class:`ContactDetector`: the non-restarting CUSUM on the contact power ``phi = p_dot_tip^T f_tip`` (seed 002
+  eq. 8, :class:`force_envs.control.cusum.Cusum`), latched, with a force-based release (below).
+* the norm-preserving surface-normal estimator of seed 002 eqs. 6-7
+  (:class:`force_envs.control.normal_estimator.SurfaceNormalEstimator`).
 * :class:`AdaptiveAdmittance`: the admittance law of seed 002 eq. 1 with the force-dependent damping of eqs. 9-10,
   its eigen-axes turned to the estimated normal in contact (sec. 4.1.3).
 
@@ -46,10 +46,6 @@ Choices where seed 002 gives no numbers or is ambiguous (all documented in :clas
   drops at retraction); :class:`ContactDetector` latches the CUSUM alarm and releases it after the sensed force has
   stayed below ``release_force`` for ``release_time``.
 
-The estimator and the CUSUM mirror ``policies.normal_estimator.SurfaceNormalEstimator`` and ``policies.cusum.Cusum``
-(tests/test_admittance.py checks they agree sample for sample), which the layering (control = 2, policies = 5)
-keeps this module from importing.
-
 Units: m, s, N, N m, rad; kg and kg m^2; all vectors in the base frame; quaternions (w, x, y, z).
 """
 
@@ -59,42 +55,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-_SMALL_ANGLE = 1e-6
+from force_envs.control.cusum import Cusum
+from force_envs.control.normal_estimator import SurfaceNormalEstimator
+from force_envs.sim.rotations import quat_mul, rotvec_to_quat
+
 _EYE3 = np.eye(3)
 
 
 # -- small rotation helpers (numpy) ----------------------------------------------------------------------------
-def skew(w: np.ndarray) -> np.ndarray:
-    """``S(w)`` (3, 3): ``S(w) @ u == np.cross(w, u)``."""
-    return np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])
-
-
-def expm_skew(w: np.ndarray) -> np.ndarray:
-    """``expm(S(w))`` (3, 3) by Rodrigues' formula, with Taylor coefficients below 1e-6 rad."""
-    theta2 = float(w @ w)
-    if theta2 < _SMALL_ANGLE**2:
-        a, b = 1.0 - theta2 / 6.0, 0.5 - theta2 / 24.0
-    else:
-        theta = np.sqrt(theta2)
-        a, b = np.sin(theta) / theta, (1.0 - np.cos(theta)) / theta2
-    s = skew(w)
-    return _EYE3 + a * s + b * (s @ s)
-
-
-def quat_multiply(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Hamilton product ``a * b`` of (w, x, y, z) quaternions."""
-    w1, v1, w2, v2 = a[0], a[1:], b[0], b[1:]
-    return np.r_[w1 * w2 - v1 @ v2, w1 * v2 + w2 * v1 + np.cross(v1, v2)]
-
-
-def quat_exp(rotvec: np.ndarray) -> np.ndarray:
-    """Unit quaternion of the rotation vector ``rotvec`` (rad)."""
-    angle = float(np.sqrt(rotvec @ rotvec))
-    if angle < _SMALL_ANGLE:
-        return np.r_[1.0, 0.5 * rotvec] / np.sqrt(1.0 + 0.25 * angle * angle)
-    return np.r_[np.cos(angle / 2), np.sin(angle / 2) * rotvec / angle]
-
-
 def orientation_error(q_c: np.ndarray, q_d: np.ndarray) -> np.ndarray:
     """``eps_cd = eta_d eps_c - eta_c eps_d - S(eps_c) eps_d`` (seed 002 eq. 1, Caccavale et al. 1999), (3,)."""
     eta_c, eps_c, eta_d, eps_d = q_c[0], q_c[1:], q_d[0], q_d[1:]
@@ -123,15 +91,13 @@ def variable_damping(
 
 # -- contact detection, eq. 8 ----------------------------------------------------------------------------------
 class ContactDetector:
-    """Latched non-restarting CUSUM contact detector on ``phi = v . f`` (seed 002 eq. 8).
-
-    ``g(k) = min(ceiling, max(0, g(k-1) + (target - phi(k)) - drift))``; contact starts when ``g > threshold`` and
-    ends once ``|f| < release_force`` has held for ``release_time`` (s) (module docstring).
+    """Latched contact detector: the CUSUM alarm of seed 002 eq. 8 starts contact, which ends once
+    ``|f| < release_force`` has held for ``release_time`` (s) (module docstring).
 
     Args:
         drift: W; about half the smallest drop of ``phi`` to detect.
         threshold: W x samples.
-        ceiling: W x samples, > threshold (bounds the statistic, as ``policies.cusum.Cusum``).
+        ceiling: W x samples, > threshold (bounds the statistic).
         target: W; mean of ``phi`` in free air.
         release_force: N. release_time: s.
     """
@@ -145,74 +111,36 @@ class ContactDetector:
         release_force: float = 0.3,
         release_time: float = 0.08,
     ) -> None:
-        if not (drift >= 0 and 0 <= threshold < ceiling and release_force > 0 and release_time >= 0):
-            raise ValueError(
-                f"need drift >= 0, 0 <= threshold < ceiling, release_force > 0, release_time >= 0; got {drift}, "
-                f"{threshold}, {ceiling}, {release_force}, {release_time}"
-            )
-        self.drift, self.threshold, self.ceiling, self.target = drift, threshold, ceiling, target
+        if not (release_force > 0 and release_time >= 0):
+            raise ValueError(f"need release_force > 0, release_time >= 0; got {release_force}, {release_time}")
+        self.cusum = Cusum(drift, threshold, target=target, ceiling=ceiling)
         self.release_force, self.release_time = release_force, release_time
         self.reset()
 
+    @property
+    def statistic(self) -> float:
+        return self.cusum.statistic
+
     def reset(self) -> None:
         """Free air, statistic 0."""
-        self.statistic = 0.0
+        self.cusum.reset()
         self.in_contact = False
         self._quiet = 0.0
 
     def step(self, velocity: np.ndarray, force: np.ndarray, dt: float) -> bool:
         """One sample: tip velocity (3,) m/s and the environment's force on the tool (3,) N; returns in-contact."""
-        phi = float(velocity @ force)
-        self.statistic = min(self.ceiling, max(0.0, self.statistic + (self.target - phi) - self.drift))
+        alarm = self.cusum.step(velocity, force)
         if not self.in_contact:
-            self.in_contact = self.statistic > self.threshold
+            self.in_contact = alarm
             self._quiet = 0.0
         elif float(np.sqrt(force @ force)) < self.release_force:
             self._quiet += dt
             if self._quiet >= self.release_time:
-                self.in_contact, self.statistic, self._quiet = False, 0.0, 0.0
+                self.in_contact, self._quiet = False, 0.0
+                self.cusum.reset()
         else:
             self._quiet = 0.0
         return self.in_contact
-
-
-# -- surface normal, eqs. 2-7 ----------------------------------------------------------------------------------
-class NormalEstimator:
-    """Inward surface normal from the contact-point velocity (seed 002 eqs. 6-7, norm-preserving).
-
-    ``omega = n x (-gamma L n)``, ``n <- expm(T_s S(omega)) n``, ``L <- (1 - T_s beta) L + T_s v v^T / (1 + |v|^2)``;
-    initialised at contact from ``v / |v|`` (the approach velocity, pointing into the surface) or, if the tool has
-    stopped, from ``-f / |f|``. The initialising sample is not added to ``L``.
-
-    Args:
-        gamma: adaptation gain (s/m^2 for speeds well below 1 m/s). beta: forgetting rate (1/s).
-        min_speed: m/s. min_force: N.
-    """
-
-    def __init__(self, gamma: float = 8000.0, beta: float = 1.0, min_speed: float = 1e-3, min_force: float = 1e-2):
-        if not (gamma > 0 and beta >= 0 and min_speed > 0 and min_force > 0):
-            raise ValueError(f"need gamma > 0, beta >= 0, min_speed > 0, min_force > 0; got {gamma}, {beta}")
-        self.gamma, self.beta, self.min_speed, self.min_force = gamma, beta, min_speed, min_force
-        self.reset()
-
-    def reset(self) -> None:
-        """Forget the estimate (the next contact re-initialises it)."""
-        self.normal: np.ndarray | None = None
-        self._L = np.zeros((3, 3))
-
-    def step(self, velocity: np.ndarray, force: np.ndarray, dt: float) -> np.ndarray | None:
-        """Advance one sample (contact-point velocity m/s, environment force N, both (3,)); the estimate or None."""
-        if self.normal is None:
-            speed, magnitude = float(np.linalg.norm(velocity)), float(np.linalg.norm(force))
-            if speed >= self.min_speed:
-                self.normal = velocity / speed
-            elif magnitude >= self.min_force:
-                self.normal = -force / magnitude
-            return self.normal
-        omega = -self.gamma * (skew(self.normal) @ (self._L @ self.normal))
-        self.normal = expm_skew(dt * omega) @ self.normal
-        self._L = (1.0 - dt * self.beta) * self._L + (dt / (1.0 + velocity @ velocity)) * np.outer(velocity, velocity)
-        return self.normal
 
 
 # -- the admittance law, eqs. 1, 9, 10 -------------------------------------------------------------------------
@@ -310,7 +238,7 @@ class AdaptiveAdmittance:
         w = (p.rot_inertia / dt * w + mu - rot_spring) / (p.rot_inertia / dt + self.damping_rot + dt * p.rot_stiffness)
         self.linvel, self.angvel = r @ v, r @ w
         self.pos = self.pos + dt * self.linvel
-        q = quat_multiply(quat_exp(dt * self.angvel), self.quat)
+        q = quat_mul(rotvec_to_quat(dt * self.angvel), self.quat)
         self.quat = q / np.sqrt(q @ q)
 
 
@@ -326,12 +254,12 @@ class TeachingController:
         dt: float,
         params: AdmittanceParams | None = None,
         detector: ContactDetector | None = None,
-        estimator: NormalEstimator | None = None,
+        estimator: SurfaceNormalEstimator | None = None,
     ) -> None:
         self.dt = dt
         self.admittance = AdaptiveAdmittance(params or AdmittanceParams(), dt)
         self.detector = detector or ContactDetector()
-        self.estimator = estimator or NormalEstimator()
+        self.estimator = estimator or SurfaceNormalEstimator(gamma=8000.0, beta=1.0)
         self.since_contact = 0.0
 
     def reset(self, pos: np.ndarray, quat: np.ndarray) -> None:
@@ -361,7 +289,7 @@ class TeachingController:
             self.estimator.reset()
         elif now:
             self.since_contact += self.dt
-        normal = self.estimator.step(tip_velocity, env_force, self.dt) if now else None
+        normal = self.estimator.step(tip_velocity, env_force, self.dt) if now else None  # raises if it cannot start
         if not now and was:
             self.estimator.reset()
         self.admittance.step(wrench, normal, now, self.since_contact)

@@ -35,8 +35,6 @@ import math
 import numpy as np
 from scipy.optimize import brentq
 
-from policies.serialization import register
-
 _SIEGMUND_CORRECTION = 1.166  # overshoot correction of Siegmund's approximation, in units of sigma
 _LOG_FLOAT_MAX = math.log(np.finfo(float).max)
 
@@ -46,9 +44,7 @@ def _update(g: float, phi: float, target: float, drift: float, ceiling: float) -
     return min(ceiling, max(0.0, g + (target - phi) - drift))
 
 
-def cusum_statistic(
-    phi: np.ndarray, drift: float, target: float = 0.0, ceiling: float = np.inf
-) -> np.ndarray:
+def cusum_statistic(phi: np.ndarray, drift: float, target: float = 0.0, ceiling: float = np.inf) -> np.ndarray:
     """The chart ``g(k)`` (N,), W x samples, of a whole record ``phi`` (N,), W, starting from ``g = 0``."""
     phi = np.asarray(phi, dtype=float)
     if phi.ndim != 1 or not np.isfinite(phi).all():
@@ -133,7 +129,6 @@ def _check_threshold(threshold: float, ceiling: float) -> None:
         raise ValueError(f"need 0 <= threshold < ceiling, got threshold={threshold}, ceiling={ceiling}")
 
 
-@register("cusum_contact_detector")
 class Cusum:
     """Online non-restarting CUSUM contact detector on ``phi = v . f`` (seed 002 eq. 8).
 

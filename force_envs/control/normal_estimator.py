@@ -46,8 +46,6 @@ from __future__ import annotations
 
 import numpy as np
 
-from policies.serialization import register
-
 _SMALL_ANGLE = 1e-6  # rad; below it the Rodrigues coefficients use their Taylor series
 
 
@@ -89,11 +87,10 @@ def contact_point_velocity(
     )
 
 
-@register("surface_normal_estimator")
 class SurfaceNormalEstimator:
     """Online estimator of the (inward) surface normal from the contact-point velocity, seed 002 eqs. 6-7.
 
-    Call :meth:`step` once per control tick while in contact (e.g. while a :class:`policies.cusum.Cusum`
+    Call :meth:`step` once per control tick while in contact (e.g. while a :class:`force_envs.control.cusum.Cusum`
     detector alarms); :meth:`reset` when contact is lost, so the next contact re-initialises the estimate.
 
     Args:
