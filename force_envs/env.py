@@ -237,7 +237,7 @@ class ForceEnv(gym.Env):
         state = self._state
         arm = a if self.gripper is None else a[:-1]
         command = self.mode.command(arm, state.tcp_pos, state.tcp_quat)
-        self.controller.apply(d, command)
+        self.controller.apply(d, command, track_velocity=not self.mode.kinesthetic)
         if self.mode.kinesthetic:
             self.controller.apply_hand_wrench(d, arm)
         if self.gripper is not None:

@@ -149,8 +149,13 @@ class ImpedanceController:
         v = quat_to_mat(command.stiffness_frame)
         data.act[self._pos_act] = v.T @ command.pos
 
-    def apply(self, data: mujoco.MjData, command: ImpedanceCommand) -> None:
-        """Write ``command`` into mocap poses, servo gains and motor controls (call once per control step)."""
+    def apply(self, data: mujoco.MjData, command: ImpedanceCommand, track_velocity: bool = True) -> None:
+        """Write ``command`` into mocap poses, servo gains and motor controls (call once per control step).
+
+        ``track_velocity``: add the kv v_d feed-forward of the target's velocity (module docstring). Kinesthetic
+        mode passes False: its target follows the TCP, so v_d is the arm's own velocity and the feed-forward
+        would cancel the floor damping (a 2 N push reached 0.98 m/s after 1 s on the floating robot).
+        """
         m = self.model
         v = quat_to_mat(command.stiffness_frame)
         if not np.array_equal(command.stiffness_frame, self._frame_quat):
@@ -168,7 +173,7 @@ class ImpedanceController:
         m.actuator_gainprm[self._servos, 0] = np.concatenate([k_pos, k_rot])
         m.actuator_biasprm[self._servos, 1] = -m.actuator_gainprm[self._servos, 0]
         wrench = command.wrench
-        if self._prev_target is not None:
+        if track_velocity and self._prev_target is not None:
             v_target = (command.pos - self._prev_target) / self.dt
             wrench = wrench.copy()
             wrench[:3] += v @ (kv_pos * (v.T @ v_target))

@@ -10,6 +10,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import mujoco
+import numpy as np
 
 
 @dataclass(frozen=True)
@@ -75,3 +76,10 @@ def add_net_contact_sensor(spec: mujoco.MjSpec, name: str, subtree1: str, body2:
     sensor.intprm[0] = 1 | 2 | 16  # data fields: found, force, pos
     sensor.intprm[1] = 3  # reduce = netforce
     sensor.intprm[2] = 1  # num
+
+
+def read_net_contact(data: mujoco.MjData, adr: int) -> tuple[bool, np.ndarray, np.ndarray]:
+    """(in contact, net contact force on ``subtree1`` (N, world), contact centroid (m)) of the sensor
+    :func:`add_net_contact_sensor` made, whose data start at ``sensordata[adr]``."""
+    raw = data.sensordata[adr : adr + 7]
+    return bool(raw[0] > 0), -raw[1:4], raw[4:7]

@@ -111,9 +111,11 @@ from force_envs.sim.contact import (
     RIGID_FIXTURE,
     ContactProfile,
     add_net_contact_sensor,
+    read_net_contact,
     set_contact,
 )
 from force_envs.sim.heightfield import Workpiece
+from force_envs.sim.polyline import Polyline
 from force_envs.sim.rotations import frame_quat
 from force_envs.sim.tool import TOOL_BODY, CompliantPad, Tool, ToolGeom
 from force_envs.task import StepState, Task
@@ -260,12 +262,8 @@ class GlueTask(Task):
         self._table = MEMBRANE.table() if workpiece == "membrane" else None
         self.offset = np.zeros(2)
         self._origin = np.asarray(CENTER, dtype=float)
-        seg = np.diff(self._vertices, axis=0)
-        self._seg = seg
-        self._seg_len = np.linalg.norm(seg, axis=1)
-        self._inv_len2 = 1.0 / self._seg_len**2
-        self._cum = np.r_[0.0, np.cumsum(self._seg_len)]
-        self.length = float(self._cum[-1])
+        self._path = Polyline(self._vertices)  # in the workpiece's frame (m, relative to its origin)
+        self.length = self._path.length
         self._n_bins = int(np.ceil(self.length / BIN))
         self._interior = slice(int(END_MARGIN / BIN), self._n_bins - int(END_MARGIN / BIN))
         self._points = np.zeros((N_WAYPOINTS, 3))
@@ -333,17 +331,11 @@ class GlueTask(Task):
 
     def project(self, p: np.ndarray) -> tuple[float, float]:
         """(arc length s (m) of the closest path point to ``p`` in the table plane, distance (m) from the path)."""
-        rel = p[:2] - self._origin - self._vertices[:-1]
-        t = ((rel * self._seg).sum(axis=1) * self._inv_len2).clip(0.0, 1.0)
-        diff = rel - t[:, None] * self._seg
-        dist2 = (diff * diff).sum(axis=1)
-        i = int(dist2.argmin())
-        return float(self._cum[i] + t[i] * self._seg_len[i]), float(np.sqrt(dist2[i]))
+        return self._path.project(p[:2] - self._origin)
 
     def true_contact(self, data: mujoco.MjData) -> tuple[bool, np.ndarray, np.ndarray]:
         """(in contact, net contact force on the tool (N, world), contact centroid (m)) from the simulator."""
-        raw = data.sensordata[self._contact_adr : self._contact_adr + 7]
-        return bool(raw[0] > 0), -raw[1:4], raw[4:7]
+        return read_net_contact(data, self._contact_adr)
 
     def _normal_at(self, point: np.ndarray) -> np.ndarray:
         if self._table is None:

@@ -122,6 +122,7 @@ from force_envs.sim.contact import (
     add_net_contact_sensor,
     set_contact,
 )
+from force_envs.sim.polyline import Polyline
 from force_envs.sim.scene import TABLE_TOP_Z
 from force_envs.sim.tool import TCP_SITE, TOOL_BODY, CompliantPad, Tool, ToolGeom
 from force_envs.task import StepState, Task
@@ -267,10 +268,7 @@ class IronTask(Task):
         #: Actual height (m) of the surface below the iron: garment top, or the table without a board.
         self.surface_z = SURFACE_Z + table_offset if self.has_board else TABLE_TOP_Z
         self._points = path_waypoints()
-        seg = np.diff(self._points[:, :2], axis=0)
-        self._seg, self._seg_len = seg, np.linalg.norm(seg, axis=1)
-        self._inv_len2 = 1.0 / self._seg_len**2
-        self._cum = np.r_[0.0, np.cumsum(self._seg_len)]
+        self._path = Polyline(self._points[:, :2])
         nx, ny = round(2 * GARMENT_HALF[0] / CELL), round(2 * GARMENT_HALF[1] / CELL)
         gx = BOARD_CENTER[0] - GARMENT_HALF[0] + CELL * (np.arange(nx) + 0.5)
         gy = BOARD_CENTER[1] - GARMENT_HALF[1] + CELL * (np.arange(ny) + 0.5)
@@ -363,12 +361,7 @@ class IronTask(Task):
 
     def project(self, xy: np.ndarray) -> tuple[float, float]:
         """(arc length s (m) of the closest S-path point to ``xy``, horizontal distance (m) from the path)."""
-        rel = xy - self._points[:-1, :2]
-        t = ((rel * self._seg).sum(axis=1) * self._inv_len2).clip(0.0, 1.0)
-        diff = rel - t[:, None] * self._seg
-        dist2 = (diff * diff).sum(axis=1)
-        i = int(dist2.argmin())
-        return float(self._cum[i] + t[i] * self._seg_len[i]), float(np.sqrt(dist2[i]))
+        return self._path.project(xy)
 
     def true_contact(self, data: mujoco.MjData) -> tuple[bool, float]:
         """(soleplate touches the garment, true normal force on the garment (N, >= 0)) from the simulator."""

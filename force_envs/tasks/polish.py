@@ -49,8 +49,9 @@ import mujoco
 import numpy as np
 from gymnasium import spaces
 
-from force_envs.sim.contact import add_net_contact_sensor
+from force_envs.sim.contact import add_net_contact_sensor, read_net_contact
 from force_envs.sim.heightfield import Workpiece
+from force_envs.sim.polyline import Polyline
 from force_envs.sim.rotations import frame_quat
 from force_envs.sim.tool import POLISHING_HEAD, TOOL_BODY
 from force_envs.task import StepState, Task
@@ -163,12 +164,8 @@ class PolishTask(Task):
         angle = options.get("path_angle")
         self.path_angle = float(rng.uniform(0.0, 360.0) if angle is None else angle) % 360.0
         self._points, self._normals = self.path(self.path_angle)
-        seg = np.diff(self._points, axis=0)
-        self._seg = seg
-        self._seg_len = np.linalg.norm(seg, axis=1)
-        self._inv_len2 = 1.0 / self._seg_len**2
-        self._cum = np.r_[0.0, np.cumsum(self._seg_len)]
-        self.length = float(self._cum[-1])
+        self._path = Polyline(self._points)
+        self.length = self._path.length
         self._progress = 0.0
         self._contact_started = False
         self._log: list[tuple[float, float, float, bool]] = []  # (F_n, F*, path error, in contact)
@@ -194,17 +191,11 @@ class PolishTask(Task):
 
     def project(self, p: np.ndarray) -> tuple[float, float]:
         """(arc length s (m) of the closest path point to ``p``, distance (m) of ``p`` from the path)."""
-        rel = p - self._points[:-1]
-        t = ((rel * self._seg).sum(axis=1) * self._inv_len2).clip(0.0, 1.0)
-        diff = rel - t[:, None] * self._seg
-        dist2 = (diff * diff).sum(axis=1)
-        i = int(dist2.argmin())
-        return float(self._cum[i] + t[i] * self._seg_len[i]), float(np.sqrt(dist2[i]))
+        return self._path.project(p)
 
     def true_contact(self, data: mujoco.MjData) -> tuple[bool, np.ndarray, np.ndarray]:
         """(in contact, net contact force on the tool (N, world), contact centroid (m)) from the simulator."""
-        raw = data.sensordata[self._contact_adr : self._contact_adr + 7]
-        return bool(raw[0] > 0), -raw[1:4], raw[4:7]
+        return read_net_contact(data, self._contact_adr)
 
     def step(self, state: StepState) -> tuple[float, bool, dict[str, Any]]:
         in_contact, force, centroid = self.true_contact(state.data)
