@@ -91,6 +91,18 @@ def test_static_push_reads_10N_and_zero_in_free_space(robot):
     assert np.std(readings[-125:]) < 0.3
 
 
+@pytest.mark.parametrize("robot", ["jaco", "floating"])
+def test_kinesthetic_arm_is_damped(robot):
+    """A steady 2 N hand push in free air settles at a walking-hand speed, it does not keep accelerating."""
+    env = gym.make("force_envs/Polish-v0", robot=robot, control="kinesthetic", control_hz=125)
+    obs, _ = env.reset(seed=0)
+    speeds = []
+    for _ in range(125):
+        obs = env.step(np.array([2.0, 0, 0, 0, 0, 0], np.float32))[0]
+        speeds.append(obs["tcp_linvel"][0])
+    assert 0.01 < speeds[-1] < 0.15 and abs(speeds[-1] - speeds[-25]) < 0.2 * speeds[-1]
+
+
 def test_bad_actions_raise():
     env = gym.make("force_envs/Polish-v0", robot="floating")
     env.reset(seed=0)
