@@ -23,7 +23,8 @@ Push bar (seed 001 secs. 2-3, 3.4; :func:`record_push_bar`), in two phases as in
 
 The dataset's episodes are the phase-2 episodes (``episodes`` of them, episode i seeded ``seed + i``): position
 replay plus force input, so they hold both profiles (the action's target pose and stiffness, and its feed-forward
-wrench = beta^F x the haptic force). The phase-1 demonstrations use seeds ``seed + 10000 + j`` and are not recorded.
+wrench = beta^F x the haptic force). The phase-1 demonstrations use seeds ``seed + 10000 + j``; they are a second
+dataset (``record_demos.py --task door_push_bar_positional``, :func:`record_push_bar_positional`).
 
 Lever handle (seed 003 sec. IV; :func:`record_lever_handle`): simultaneous pose and force demonstrations in
 kinesthetic mode at 100 Hz ("a human instructor grabbed the flange of the robot and moved the robot in order to
@@ -299,6 +300,30 @@ def record_push_bar(
 
 
 # -- lever handle ----------------------------------------------------------------------------------------------
+def record_push_bar_positional(
+    robot: str,
+    episodes: int,
+    seed: int,
+    env_kwargs: dict | None = None,
+    params: DoorTeacherParams | None = None,
+) -> Recording:
+    """The :mod:`demos.teachers` interface for ``door_push_bar_positional``: ``episodes`` phase-1 kinesthetic
+    demonstrations, demo j with seed ``seed + 10000 + j``: the ones :func:`record_push_bar` with the same seed builds
+    its position profile from. A demo succeeds when the person opened the door."""
+    if episodes < 1:
+        raise ValueError(f"episodes must be >= 1, got {episodes}")
+    params = params or DoorTeacherParams()
+    kw = {"robot": robot, "control_hz": PUSH_BAR_HZ, "mechanism": "push_bar", **(env_kwargs or {})}
+    kin = gym.make(ENV_ID, control="kinesthetic", **kw)
+    successes: list[bool] = []
+
+    def run(recording_env: gym.Env) -> None:
+        for j in range(episodes):
+            successes.append(bool(teach_push_bar(recording_env, seed + 10000 + j, params)[1]))
+
+    return Recording(run, kin, successes)
+
+
 def lever_point(angle: float) -> np.ndarray:
     """The lever's grasp point (m) when turned down by ``angle`` (rad)."""
     r = LEVER_HANDLE.grasp[1] - LEVER_HUB[1]

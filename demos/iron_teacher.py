@@ -30,7 +30,8 @@ Dataset: the phase-2 episodes (``TEACHERS["iron"].paper_episodes`` = 3, seed 001
 action the impedance command of the replay plus the person's feed-forward force. Phase 2 episode i uses env seed
 ``seed + i``; its 6 phase-1 demos are drawn for it from the same seed (person RNG ``[seed + i, j]``, j = 0..5; the
 haptic person ``[seed + i, 6]``), so ``--episodes 50`` records 50 force demos, each on its own fresh positional
-profile, and recordings repeat bit for bit.
+profile, and recordings repeat bit for bit. The phase-1 demonstrations themselves, which seed 001 eq. 4's stiffness
+needs (their spread), are a second dataset: ``record_demos.py --task iron_positional`` (:func:`record_positional`).
 """
 
 from __future__ import annotations
@@ -252,3 +253,29 @@ def record(
             successes.append(bool(info.get("is_success", False)))
 
     return Recording(run, rep, successes)
+
+
+def record_positional(
+    robot: str,
+    episodes: int,
+    seed: int,
+    env_kwargs: dict | None = None,
+    params: IronTeacherParams | None = None,
+) -> Recording:
+    """The :mod:`demos.teachers` interface for ``iron_positional``: ``episodes`` phase-1 (kinesthetic positional)
+    demonstrations, demo j with env seed ``seed`` and person RNG ``[seed, j]``, so the 6 of the paper's protocol are
+    the ones :func:`record`'s episode 0 replays. A demo succeeds when it ironed the S to its end (the task's
+    ``progress`` >= 0.95; it presses only 3 N, so the garment is not pressed)."""
+    if episodes < 1:
+        raise ValueError(f"episodes must be >= 1, got {episodes}")
+    params = params or IronTeacherParams()
+    kw = {"robot": robot, "control_hz": RATE_HZ, **(env_kwargs or {})}
+    kin = gym.make("force_envs/Iron-v0", control="kinesthetic", **{**kw, "max_episode_seconds": TEACH_SECONDS})
+    successes: list[bool] = []
+
+    def run(recording_env: gym.Env) -> None:
+        for j in range(episodes):
+            teach(recording_env, np.random.default_rng([seed, j]), params, seed=seed)
+            successes.append(recording_env.unwrapped.task.episode_metrics()["progress"] >= 0.95)
+
+    return Recording(run, kin, successes)

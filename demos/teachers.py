@@ -75,6 +75,15 @@ TEACHERS: dict[str, TeacherInfo] = {
         function="record_push_bar",
         env_kwargs=(("mechanism", "push_bar"),),
     ),
+    "door_push_bar_positional": TeacherInfo(
+        "demos.door_teacher",
+        "force_envs/door_push_bar/positional-v0",
+        "force_envs/Door-v0",
+        5,
+        "seed 001 sec. 3.4 push-bar door, phase 1 only: the kinesthetic positional demonstrations",
+        function="record_push_bar_positional",
+        env_kwargs=(("mechanism", "push_bar"),),
+    ),
     "door_lever_handle": TeacherInfo(
         "demos.door_teacher",
         "force_envs/door_lever_handle/teacher-v0",
@@ -90,6 +99,14 @@ TEACHERS: dict[str, TeacherInfo] = {
         "force_envs/Iron-v0",
         3,
         "seed 001 secs. 3.2-3.3 ironing: 6 kinesthetic positional demos, then force demos during replay",
+    ),
+    "iron_positional": TeacherInfo(
+        "demos.iron_teacher",
+        "force_envs/iron/positional-v0",
+        "force_envs/Iron-v0",
+        6,
+        "seed 001 sec. 3.1 ironing, phase 1 only: the 6 kinesthetic positional demonstrations",
+        function="record_positional",
     ),
     "glue": TeacherInfo(
         "demos.glue_teacher",
