@@ -5,11 +5,13 @@
     python scripts/bench.py --section lfd      # per-step and fit times of the LfD models (policies.benchmark)
 
 Polish: for each robot (Jaco, floating) and control rate (20, 125 Hz), the env runs a polishing stroke in contact
-(impedance mode, ~11 N while sliding along the path). Other tasks: for each robot, the task's scripted teacher
-runs ``--episodes`` demonstrations (every env it steps, at the teacher's rate; the teacher's own Python is not
-counted). "raw" is the time spent inside ``mj_step`` during that same run (same model, substeps and trajectory), so
-ratio = env wall time / raw wall time is the cost of everything the env adds (target <= 1.25; >= 150 simulated s
-per wall s with the Jaco). Run on an idle machine; figures are for one core.
+(impedance mode, ~11 N while sliding along the path). Other tasks, for each robot: "teacher", the task's scripted
+teacher runs ``--episodes`` demonstrations (every env it steps, at the teacher's rate; the teacher's own Python is
+not counted); "replay", the first of them replayed at 20 Hz in impedance mode (its TCP path and sensed force as
+feed-forward), the policy rate the speed target is set for. "raw" is the time spent inside ``mj_step`` during
+that same run (same model, substeps and trajectory), so ratio = env wall time / raw wall time is the cost of
+everything the env adds (target <= 1.25; >= 150 simulated s per wall s with the Jaco). Run on an idle machine;
+figures are for one core.
 """
 
 from __future__ import annotations
@@ -73,20 +75,76 @@ class _StepTimer:
         }
 
 
-def bench_teacher(task: str, robot: str, episodes: int) -> dict:
-    """Time the env steps of ``episodes`` teacher demonstrations of ``task`` on ``robot`` (seed 0)."""
+class _Tape(gym.Wrapper):
+    """Keeps the first episode run through it: the reset keywords, the observations after each step, the actions."""
+
+    def __init__(self, env: gym.Env) -> None:
+        super().__init__(env)
+        self.reset_kwargs: dict | None = None
+        self.obs: list[dict] = []
+        self.actions: list[np.ndarray] = []
+
+    def reset(self, **kwargs):
+        self._recording = self.reset_kwargs is None
+        if self._recording:
+            self.reset_kwargs = kwargs
+        return self.env.reset(**kwargs)
+
+    def step(self, action):
+        out = self.env.step(action)
+        if self._recording:
+            self.obs.append(out[0])
+            self.actions.append(np.asarray(action))
+        return out
+
+
+def bench_teacher(task: str, robot: str, episodes: int) -> tuple[dict, _Tape]:
+    """Time the env steps of ``episodes`` teacher demonstrations of ``task`` on ``robot`` (seed 0); also return the
+    first recorded episode."""
     from demos.teachers import record
 
     run, env, successes = record(task, robot, episodes, seed=0)
+    tape = _Tape(env)
     with _StepTimer() as timer:
-        run(env)
-    return {
+        run(tape)
+    row = {
         "robot": robot,
         "control_hz": float(env.unwrapped.metadata["render_fps"]),
+        "workload": "teacher",
         "steps": timer.steps,
         **timer.figures(),
         "teacher_success": float(np.mean(successes)),
     }
+    return row, tape
+
+
+def bench_replay(tape: _Tape, control_hz: float) -> dict:
+    """Time a ``control_hz`` impedance-mode replay of a taped episode: its TCP path (2000 N/m, 60 N m/rad) and its
+    sensed contact force as feed-forward, so the replay touches what the teacher touched at the policy rate."""
+    spec = tape.env.spec
+    kwargs = {**spec.kwargs, "control": "impedance", "control_hz": control_hz, "max_episode_seconds": 1e6}
+    env = gym.make(spec.id, **kwargs)
+    env.reset(**tape.reset_kwargs)
+    rate = tape.env.unwrapped.metadata["render_fps"]
+    gripper = env.unwrapped.gripper is not None
+    actions = []
+    for k in range(int(len(tape.obs) * control_hz / rate)):
+        i = min(round(k * rate / control_hz), len(tape.obs) - 1)
+        o = tape.obs[i]
+        command = ImpedanceCommand(
+            pos=o["tcp_pos"],
+            quat=o["tcp_quat"],
+            stiffness_pos=[2000.0] * 3,
+            stiffness_rot=[60.0] * 3,
+            wrench=np.r_[-o["wrench_world"][:3], 0.0, 0.0, 0.0],
+        )
+        a = Impedance.pack(command)
+        actions.append(np.r_[a, tape.actions[i][-1]].astype(np.float32) if gripper else a)
+    with _StepTimer() as timer:
+        for a in actions:
+            env.step(a)
+    robot = spec.kwargs.get("robot", "jaco")
+    return {"robot": robot, "control_hz": control_hz, "workload": "replay", "steps": timer.steps, **timer.figures()}
 
 
 def bench_polish(robot: str, control_hz: float, steps: int) -> dict:
@@ -147,16 +205,20 @@ def main(argv: list[str] | None = None) -> dict:
         rows = [bench_polish(r, hz, args.steps) for r in ("jaco", "floating") for hz in (20.0, 125.0)]
         extra, unit = "contact_fraction", "contact"
     else:
-        rows = [bench_teacher(args.task, r, args.episodes) for r in ("jaco", "floating")]
+        rows = []
+        for robot in ("jaco", "floating"):
+            row, tape = bench_teacher(args.task, robot, args.episodes)
+            rows += [row, bench_replay(tape, 20.0)]
         extra, unit = "teacher_success", "success"
     print(
-        f"{'robot':9s} {'Hz':>5s} {'env steps/s':>12s} {'sim s/wall s':>13s} {'raw sim s/s':>12s} {'ratio':>6s}"
-        f" {unit:>8s}"
+        f"{'robot':9s} {'Hz':>5s} {'workload':>9s} {'env steps/s':>12s} {'sim s/wall s':>13s} {'raw sim s/s':>12s}"
+        f" {'ratio':>6s} {unit:>8s}"
     )
     for r in rows:
+        last = f"{100 * r[extra]:7.0f}%" if extra in r else f"{'-':>8s}"
         print(
-            f"{r['robot']:9s} {r['control_hz']:5.0f} {r['env_steps_per_s']:12.0f} {r['sim_s_per_wall_s']:13.1f} "
-            f"{r['raw_sim_s_per_wall_s']:12.1f} {r['ratio_env_to_raw']:6.2f} {100 * r[extra]:7.0f}%"
+            f"{r['robot']:9s} {r['control_hz']:5.0f} {r.get('workload', 'stroke'):>9s} {r['env_steps_per_s']:12.0f} "
+            f"{r['sim_s_per_wall_s']:13.1f} {r['raw_sim_s_per_wall_s']:12.1f} {r['ratio_env_to_raw']:6.2f} {last}"
         )
     figures = {"task": args.task, "rows": rows}
     write_json(args.json, figures)
