@@ -127,6 +127,9 @@ class ForceEnv(gym.Env):
             m = self.model
             self._grip_ctrl = np.array([m.actuator_ctrladr[m.actuator(n).id] for n in GRIPPER_FINGERS])
             self._grip_q = np.array([m.jnt_qposadr[m.joint(n).id] for n in GRIPPER_FINGERS])
+        self._act_low = self.action_space.low.astype(np.float64)
+        self._act_high = self.action_space.high.astype(np.float64)
+        self._warning_number = self.data.warning.number
         self.controller = ImpedanceController(self.model, self.dt)
         self.sensor = FTSensor(self.model, self.data, ft_noise or FTNoise(), self.dt)
         self.max_episode_seconds = max_episode_seconds or task.max_episode_seconds
@@ -230,9 +233,9 @@ class ForceEnv(gym.Env):
         a = np.asarray(action, dtype=np.float64)
         if a.shape != self.action_space.shape:
             raise ValueError(f"action must have shape {self.action_space.shape}, got {a.shape}")
-        if not np.all(np.isfinite(a)):
+        if not np.isfinite(a).all():
             raise ValueError(f"action must be finite, got {a}")
-        a = np.clip(a, self.action_space.low, self.action_space.high)
+        a = np.minimum(np.maximum(a, self._act_low), self._act_high)  # np.clip costs 3x as much
         m, d = self.model, self.data
         state = self._state
         arm = a if self.gripper is None else a[:-1]
@@ -259,7 +262,8 @@ class ForceEnv(gym.Env):
         return self._observation(), float(reward), bool(terminated and not diverged), bool(truncated), info
 
     def _divergence_count(self) -> int:
-        return int(self.data.warning.number[_DIVERGENCE].sum())
+        w = self._warning_number  # a view into MjData (reading data.warning builds a wrapper each time)
+        return int(w[_DIVERGENCE[0]]) + int(w[_DIVERGENCE[1]]) + int(w[_DIVERGENCE[2]])
 
     # ------------------------------------------------------------------------------------------------------------
     def _step_state(self) -> StepState:

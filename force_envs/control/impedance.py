@@ -126,6 +126,7 @@ class ImpedanceController:
         self._jac = np.zeros((6, model.nv))
         self._minv_jt = np.zeros((6, model.nv))
         self._frame_quat = np.array([1.0, 0.0, 0.0, 0.0])
+        self._frame = np.eye(3)  # the stiffness frame's rotation matrix, recomputed only when it changes
 
     # -- state -----------------------------------------------------------------------------------------------
     def tcp_pose(self, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
@@ -157,12 +158,12 @@ class ImpedanceController:
         would cancel the floor damping (a 2 N push reached 0.98 m/s after 1 s on the floating robot).
         """
         m = self.model
-        v = quat_to_mat(command.stiffness_frame)
-        if not np.array_equal(command.stiffness_frame, self._frame_quat):
+        if (command.stiffness_frame != self._frame_quat).any():
             # Re-express the filtered set-point in the new frame so a frame change does not jerk the target.
-            old = quat_to_mat(self._frame_quat)
-            data.act[self._pos_act] = v.T @ (old @ data.act[self._pos_act])
+            old, self._frame = self._frame, quat_to_mat(command.stiffness_frame)
+            data.act[self._pos_act] = self._frame.T @ (old @ data.act[self._pos_act])
             self._frame_quat = command.stiffness_frame.copy()
+        v = self._frame
         data.mocap_quat[self._frame_mocap] = command.stiffness_frame
         data.mocap_quat[self._rot_mocap] = command.quat
         data.mocap_pos[self._rot_mocap] = command.pos
