@@ -185,6 +185,33 @@ def _add_geoms(body: mujoco.MjsBody, geoms: tuple[ToolGeom, ...], prefix: str) -
         set_contact(geom, TOOL if g.collides else VISUAL)
 
 
+def add_preloaded_slide(
+    body: mujoco.MjsBody,
+    name: str,
+    stiffness: float,
+    preload: float,
+    travel: float,
+    damping: float,
+    armature: float,
+    **limit: object,
+) -> mujoco.MjsJoint:
+    """A spring-loaded slide along the body's z axis: q in [-travel, 0] (m), the spring resting beyond q = 0 so the
+    body sits at q = 0 pushed with ``preload`` (N); ``stiffness`` N/m, ``damping`` N s/m, ``armature`` kg.
+    ``limit``: extra joint fields (e.g. ``solref_limit``) for the end stops. Pads and push buttons use it."""
+    return body.add_joint(
+        name=name,
+        type=mujoco.mjtJoint.mjJNT_SLIDE,
+        axis=(0, 0, 1),
+        range=(-travel, 0.0),
+        limited=mujoco.mjtLimited.mjLIMITED_TRUE,
+        stiffness=(stiffness, 0.0, 0.0),
+        springref=preload / stiffness,
+        damping=(damping, 0.0, 0.0),
+        armature=armature,
+        **limit,
+    )
+
+
 def attach_tool(spec: mujoco.MjSpec, flange: str, tool: Tool) -> None:
     """Build ``tool`` under body ``flange``: the F/T site and sensors, rigid geoms, pad on its slide, TCP site."""
     body = spec.body(flange).add_body(name=TOOL_BODY, quat=FLANGE_TO_TOOL_QUAT, gravcomp=1.0)
@@ -194,18 +221,7 @@ def attach_tool(spec: mujoco.MjSpec, flange: str, tool: Tool) -> None:
     if tool.pad is not None:
         pad = tool.pad
         pad_body = body.add_body(name=PAD_BODY, pos=pad.offset, gravcomp=1.0)
-        # q > 0 moves the pad away from the flange; the spring rests beyond the travel end so the pad is preloaded.
-        pad_body.add_joint(
-            name=PAD_JOINT,
-            type=mujoco.mjtJoint.mjJNT_SLIDE,
-            axis=(0, 0, 1),
-            range=(-pad.travel, 0.0),
-            limited=mujoco.mjtLimited.mjLIMITED_TRUE,
-            stiffness=(pad.stiffness, 0.0, 0.0),
-            springref=pad.preload / pad.stiffness,
-            damping=(pad.damping, 0.0, 0.0),
-            armature=1e-3,
-        )
+        add_preloaded_slide(pad_body, PAD_JOINT, pad.stiffness, pad.preload, pad.travel, pad.damping, armature=1e-3)
         _add_geoms(pad_body, pad.geoms, PAD_BODY)
     if tool.gripper is not None:
         _add_gripper(spec, body, tool.gripper)

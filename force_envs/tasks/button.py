@@ -83,7 +83,7 @@ from gymnasium import spaces
 from force_envs.reference import DemoReference, ReproductionLog, reference_from_options
 from force_envs.sim.contact import RIGID_FIXTURE, VISUAL, ContactProfile, add_net_contact_sensor, set_contact
 from force_envs.sim.rotations import frame_quat
-from force_envs.sim.tool import TOOL_BODY, CompliantPad, Tool, ToolGeom
+from force_envs.sim.tool import TOOL_BODY, CompliantPad, Tool, ToolGeom, add_preloaded_slide
 from force_envs.task import StepState, Task
 
 PANEL_BODY = "button_panel"
@@ -257,19 +257,10 @@ class ButtonTask(Task):
         b = self.button
         cap = panel.add_body(name=CAP_BODY, pos=(0.0, 0.0, cap_z))
         # q = -travel below the rest position; the spring rests above it so the cap is preloaded against q = 0.
-        cap.add_joint(
-            name=BUTTON_JOINT,
-            type=mujoco.mjtJoint.mjJNT_SLIDE,
-            axis=(0, 0, 1),
-            range=(-b.travel, 0.0),
-            limited=mujoco.mjtLimited.mjLIMITED_TRUE,
-            stiffness=(b.stiffness, 0.0, 0.0),
-            springref=b.preload / b.stiffness,
-            damping=(b.damping, 0.0, 0.0),
-            armature=b.armature,
-            solref_limit=STOP_SOLREF,
-            solimp_limit=STOP_SOLIMP,
-        )
+        add_preloaded_slide(
+            cap, BUTTON_JOINT, b.stiffness, b.preload, b.travel, b.damping, b.armature,
+            solref_limit=STOP_SOLREF, solimp_limit=STOP_SOLIMP,
+        )  # fmt: skip
         geom = cap.add_geom(
             name="button_cap",
             type=mujoco.mjtGeom.mjGEOM_CYLINDER,
