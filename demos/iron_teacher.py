@@ -219,6 +219,14 @@ def replay_actions(targets: np.ndarray, force: np.ndarray) -> np.ndarray:
     )
 
 
+def _make(robot: str, env_kwargs: dict | None, control: str) -> gym.Env:
+    """An Iron env at :data:`RATE_HZ`: ``"kinesthetic"`` (phase 1, up to :data:`TEACH_SECONDS`) or ``"impedance"``."""
+    kw = {"robot": robot, "control_hz": RATE_HZ, **(env_kwargs or {})}
+    if control == "kinesthetic":
+        kw["max_episode_seconds"] = TEACH_SECONDS
+    return gym.make("force_envs/Iron-v0", control=control, **kw)
+
+
 def record(
     robot: str,
     episodes: int,
@@ -231,9 +239,8 @@ def record(
     if episodes < 1:
         raise ValueError(f"episodes must be >= 1, got {episodes}")
     params = params or IronTeacherParams()
-    kw = {"robot": robot, "control_hz": RATE_HZ, **(env_kwargs or {})}
-    kin = gym.make("force_envs/Iron-v0", control="kinesthetic", **{**kw, "max_episode_seconds": TEACH_SECONDS})
-    rep = gym.make("force_envs/Iron-v0", control="impedance", **kw)
+    kin = _make(robot, env_kwargs, "kinesthetic")
+    rep = _make(robot, env_kwargs, "impedance")
     successes: list[bool] = []
 
     def run(recording_env: gym.Env) -> None:
@@ -269,8 +276,7 @@ def record_positional(
     if episodes < 1:
         raise ValueError(f"episodes must be >= 1, got {episodes}")
     params = params or IronTeacherParams()
-    kw = {"robot": robot, "control_hz": RATE_HZ, **(env_kwargs or {})}
-    kin = gym.make("force_envs/Iron-v0", control="kinesthetic", **{**kw, "max_episode_seconds": TEACH_SECONDS})
+    kin = _make(robot, env_kwargs, "kinesthetic")
     successes: list[bool] = []
 
     def run(recording_env: gym.Env) -> None:
