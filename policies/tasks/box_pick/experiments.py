@@ -1,0 +1,230 @@
+"""``box_pick_generalisation``: seed 004 sec. V, two demonstrations generalise to every box arrangement by touch.
+
+Protocol (the default job): the teacher gives seed 004's two demonstrations (demo A: boxes p11, p21, p22; demo B:
+p11 alone), the skill tree is learned from them (:func:`policies.tasks.box_pick.fit.learn`), printed and drawn
+(Fig. 3 with Fig. 8 left's relation distances; Fig. 7's exploration paths), and the policy runs on every one of the
+8 valid arrangements, ``EPISODES`` seeded episodes each with the env's placement noise on; the two demonstrated
+arrangements are marked ``"seen"``. Fig. 9 is drawn for one episode of the unseen arrangement {p11, p12, p21}.
+Robustness rows the paper does not test (default job only, ``ROBUSTNESS_EPISODES`` per arrangement to keep the run
+within ~15 minutes on one core): ``box_mass`` 0.1 and 0.6 kg and ``placement_noise`` at its maximum 0.01 m, with the
+same policy (fitted on the default demos).
+
+Metrics per row (``on_step`` reads ``info`` for them; the policy never sees it):
+
+* ``success_rate``: the task's rule (target box placed, at rest, no other box disturbed);
+* ``touches_mean``: the task's count of distinct tool contacts with boxes or table (a clean run has 3);
+* ``completion_time_s``: mean time of success over the successful episodes (NaN without any);
+* ``peak_force_n``: mean over episodes of the largest true contact force (simulator contact sensors);
+* ``disturbed_rate``: fraction of episodes in which another box moved > 20 mm or tipped > 10 degrees.
+
+Row fields beyond the contract's: ``seen`` (demonstrated arrangement), ``paper_claim`` (seed 004 prints no number:
+its video shows every seen and unseen arrangement succeed) and ``failures`` (for failed episodes, where the policy
+ended: ``"<skill> <phase>"``, e.g. ``"HE1 aborted"`` for an exploration that found nothing). Variant rows are
+labelled ``<arrangement>|<keyword>=<value>``.
+"""
+
+from __future__ import annotations
+
+from collections import Counter
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+
+from demos.box_pick_teacher import PAPER_ARRANGEMENTS
+from force_envs.tasks.box_pick import valid_arrangements
+from policies.evaluation import evaluate_policy
+from policies.experiments import Context, Experiment, Row
+from policies.protocol import Observation, rollout
+from policies.tasks.box_pick import figures
+from policies.tasks.box_pick.data import load_episodes
+from policies.tasks.box_pick.fit import TASK, learn
+from policies.tasks.box_pick.policy import BoxPickPolicy, Execution
+
+EPISODES = 10
+ROBUSTNESS_EPISODES = 3
+ROBUSTNESS = ({"box_mass": 0.1}, {"box_mass": 0.6}, {"placement_noise": 0.01})
+#: seed 004 Fig. 9's unseen arrangement.
+FIG9_ARRANGEMENT = ("p11", "p12", "p21")
+
+
+class TrackedPolicy:
+    """Delegates to a :class:`BoxPickPolicy` and keeps each episode's final :class:`Execution` (for the failure
+    notes and Fig. 9); the experiment reads it, the policy does not change."""
+
+    def __init__(self, policy: BoxPickPolicy) -> None:
+        self.policy = policy
+        self.control, self.control_hz = policy.control, policy.control_hz
+        self.finished: list[Execution] = []
+        self._state: Execution | None = None
+
+    def reset(self, seed: int | None = None) -> None:
+        if self._state is not None:
+            self.finished.append(self._state)
+        self._state = None
+        self.policy.reset(seed)
+
+    def predict(
+        self, observation: Observation, state: Any = None, episode_start: Any = None, deterministic: bool = True
+    ) -> tuple[np.ndarray, Execution]:
+        action, self._state = self.policy.predict(observation, state, episode_start, deterministic)
+        return action, self._state
+
+    def close(self) -> list[Execution]:
+        """The final states of all episodes run so far."""
+        self.reset()
+        return self.finished
+
+    def to_arrays(self) -> dict[str, np.ndarray]:
+        return self.policy.to_arrays()
+
+
+def label_of(arrangement: tuple[str, ...], variant: Mapping[str, Any] | None = None) -> str:
+    """``p11+p21+p22`` (DESIGN.md), ``p11+p21+p22|box_mass=0.1`` for a variant row."""
+    label = "+".join(arrangement)
+    return label + "".join(f"|{k}={v}" for k, v in (variant or {}).items())
+
+
+def _peak_force(trace: list[float]) -> float:
+    return float(max(trace)) if trace else 0.0
+
+
+def evaluate_arrangement(
+    ctx: Context,
+    policy: BoxPickPolicy,
+    arrangement: tuple[str, ...],
+    episodes: int,
+    seed: int,
+    variant: Mapping[str, Any] | None = None,
+) -> Row:
+    """One row: ``episodes`` seeded episodes (seeds ``seed + i``) of ``arrangement`` under ``variant``."""
+    from policies.tasks.box_pick import POLICIES
+
+    spec = POLICIES[0]
+    tracked = TrackedPolicy(policy)
+    kwargs = {"arrangement": arrangement, **dict(variant or {})}
+    ev, done = evaluate_policy(
+        spec,
+        tracked,
+        episodes,
+        seed,
+        ctx.robot,
+        kwargs,
+        on_step=lambda obs, info: info["contact_force_true"],
+        quiet=True,
+    )
+    states = tracked.close()
+    names = figures.skill_names(policy.tree)
+    failures = Counter(
+        f"{names[min(s.skill, len(names) - 1)]} {s.phase}" for s, e in zip(states, done, strict=True) if not e.success
+    )
+    ours = {
+        "success_rate": ev.success_rate,
+        "touches_mean": ev.metrics["touches"],
+        "completion_time_s": ev.metrics["completion_time"],
+        "peak_force_n": float(np.mean([_peak_force(e.trace) for e in done])),
+        "disturbed_rate": ev.metrics["boxes_disturbed"],
+    }
+    row = Row(
+        label_of(arrangement, variant),
+        {**kwargs, "arrangement": list(arrangement)},
+        episodes,
+        ours,
+        {},
+        {
+            "seen": arrangement in PAPER_ARRANGEMENTS,
+            "paper_claim": "success (seed 004 video)",
+            "failures": dict(failures),
+        },
+    )
+    if not ctx.quiet:
+        print(
+            f"{row.label:34s} success {ev.success_rate:.2f}  touches {ours['touches_mean']:.1f}  "
+            f"time {ours['completion_time_s']:.1f} s  peak {ours['peak_force_n']:.1f} N  "
+            f"disturbed {ours['disturbed_rate']:.2f}  {dict(failures) or ''}",
+            flush=True,
+        )
+    return row
+
+
+def draw_fig9(ctx: Context, policy: BoxPickPolicy, seed: int) -> None:
+    """Fig. 9: one episode of the unseen arrangement {p11, p12, p21}, position and sensed force (public
+    observations) with the skill boundaries."""
+    path = ctx.plot("box_pick_fig9_execution.png")
+    if path is None:
+        return
+    import gymnasium as gym
+
+    from policies.tasks.box_pick import POLICIES
+
+    env = gym.make(POLICIES[0].task_env_id, **POLICIES[0].gym_kwargs(ctx.robot, {"arrangement": FIG9_ARRANGEMENT}))
+    tracked = TrackedPolicy(policy)
+    try:
+        episode = rollout(
+            env,
+            tracked,
+            seed,
+            on_step=lambda obs, info: (float(obs["time"][0]), obs["tcp_pos"].copy(), obs["wrench_world"][:3].copy()),
+        )
+    finally:
+        env.close()
+    (state,) = tracked.close()
+    t, p, f = (np.array([step[k] for step in episode.trace]) for k in range(3))
+    figures.execution(
+        t,
+        p,
+        f,
+        state.log,
+        figures.skill_names(policy.tree),
+        f"unseen arrangement {{{', '.join(FIG9_ARRANGEMENT)}}}: success {episode.success}",
+        path,
+    )
+
+
+def run_generalisation(ctx: Context) -> list[Row]:
+    """Record (cached) the two demos, learn, print and draw the tree, evaluate every arrangement."""
+    dataset = ctx.dataset(TASK, len(PAPER_ARRANGEMENTS))
+    learned = learn(load_episodes(dataset, len(PAPER_ARRANGEMENTS)))
+    policy = learned.policy
+    if not ctx.quiet:
+        print("learned relation tree (seed 004 Fig. 3):\n" + figures.format_tree(learned.tree), flush=True)
+        print(
+            f"contact thresholds (N, N m): {learned.thresholds.round(4).tolist()}; exploration speed "
+            f"{learned.exploration_speed * 1e3:.1f} mm/s",
+            flush=True,
+        )
+    for name, draw in (
+        ("box_pick_fig3_relation_tree.png", figures.relation_tree),
+        ("box_pick_fig7_exploration.png", figures.exploration_paths),
+    ):
+        path = ctx.plot(name)
+        if path is not None:
+            draw(learned, path)
+    draw_fig9(ctx, policy, ctx.seed + 9)
+    arrangements = valid_arrangements()
+    if ctx.quick:
+        arrangements = [a for a in arrangements if a in PAPER_ARRANGEMENTS or a == FIG9_ARRANGEMENT]
+    episodes = 1 if ctx.quick else EPISODES
+    rows = [
+        evaluate_arrangement(ctx, policy, a, episodes, ctx.seed + 1000 * (k + 1)) for k, a in enumerate(arrangements)
+    ]
+    if not ctx.quick:
+        for v, variant in enumerate(ROBUSTNESS):
+            seeds = [ctx.seed + 1000 * (k + 1) + 100 * (v + 1) for k in range(len(arrangements))]
+            rows += [
+                evaluate_arrangement(ctx, policy, a, ROBUSTNESS_EPISODES, s, variant)
+                for a, s in zip(arrangements, seeds, strict=True)
+            ]
+    return rows
+
+
+GENERALISATION = Experiment(
+    name="box_pick_generalisation",
+    task=TASK,
+    seed_paper="004",
+    source="sec. V, Figs. 3, 7, 9",
+    description="two demonstrations, skill tree by touch, every seen and unseen box arrangement",
+    run=run_generalisation,
+)
+
+EXPERIMENTS = (GENERALISATION,)
