@@ -1,0 +1,284 @@
+"""Seed 001's ironing experiments: Fig. 7 (force tracking with the table at, below and without), Fig. 10 (the
+learned stiffness ellipsoids) and the ironing task with and without the force profile.
+
+Privileged data, for metrics only: the true normal force on the garment (``info["contact_force_true"]``, the
+simulator's contact sensor; seed 001 measured it with an F/T sensor on the table) and the task's own success and
+pressed-state map (``info``). The policies and the Fig. 7 controller read only public observations.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from force_envs.control.command import ImpedanceCommand, impedance_action
+from force_envs.sim.scene import TABLE_TOP_Z
+from force_envs.tasks.iron import BOARD_CENTER, eq10_force
+from policies.evaluation import evaluate_policy, evaluate_teacher
+from policies.experiments import Context, Experiment, Row
+from policies.models.pd_mixture import PDMixture
+from policies.tasks.iron import POLICIES
+from policies.tasks.seed001.policy import Seed001Policy, stiffness_axes
+
+#: (label, table_offset) of seed 001 Figs. 4 and 7.
+FIG7_CASES: tuple[tuple[str, float | None], ...] = (("table_0", 0.0), ("table_minus_5cm", -0.05), ("no_table", None))
+FIG7_SECONDS = 12.0  # the span of seed 001 Fig. 7
+FIG7_FROM = 1.0  # s: metrics from here on (the iron is lowered from 25-35 mm onto the garment first)
+EVAL_SEED = 100  # evaluation episodes use env seeds context.seed + EVAL_SEED + i, never a demonstration's
+
+
+def _policy(context: Context, name: str) -> Seed001Policy:
+    """Fit ``name`` on the seed 001 protocol's datasets: 6 kinesthetic and 3 force demonstrations (sec. 3.1;
+    quick: 3 and 1)."""
+    spec = next(p for p in POLICIES if p.name == name)
+    n_pos, n_force = (3, 1) if context.quick else (6, 3)
+    datasets = {"iron_positional": context.dataset("iron_positional", n_pos), "iron": context.dataset("iron", n_force)}
+    return spec.fit_from(datasets, seed=context.seed)
+
+
+def _profile(model: PDMixture, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The deterministic reproduction's targets ``(T, 3)`` (m), stiffness ``(T, 3, 3)`` (N/m) and enveloped force
+    ``(T, 3)`` (N) at every control step (on a copy of ``model``)."""
+    copy = PDMixture.from_arrays(model.to_arrays())
+    _, cmd = copy.rollout(dt, int(round(model.duration / dt)))
+    return cmd.target, cmd.stiffness, cmd.force
+
+
+# -- Fig. 7 --------------------------------------------------------------------------------------------------------
+def fig7_action(t: float, target: np.ndarray, stiffness: np.ndarray, quat: np.ndarray, rot: float) -> np.ndarray:
+    """Seed 001 Fig. 7's command at ``t`` (s): eq. 9 with ``F^P`` the learned impedance about a fixed ``target`` (m)
+    and ``F^F = (0, 0, F3(t))`` of eq. 10 (A = 25 N) instead of the learned force profile."""
+    k, frame = stiffness_axes(stiffness)
+    command = ImpedanceCommand(
+        pos=target,
+        quat=quat,
+        stiffness_pos=k,
+        stiffness_frame=frame,
+        stiffness_rot=np.full(3, rot),
+        wrench=np.array([0.0, 0.0, float(eq10_force(t)), 0.0, 0.0, 0.0]),
+    )
+    return impedance_action(command)
+
+
+def _fig7_episode(context: Context, offset: float | None, seed: int, policy: Seed001Policy, target, stiffness):
+    """One Fig. 7 run: times (s), true force on the garment (N), TCP height (m)."""
+    env = gym.make(
+        "force_envs/Iron-v0",
+        robot=context.robot,
+        control="impedance",
+        control_hz=policy.control_hz,
+        max_episode_seconds=FIG7_SECONDS,
+        table_offset=offset,
+    )
+    try:
+        env.reset(seed=seed)
+        rows = []
+        for k in range(int(round(FIG7_SECONDS * policy.control_hz))):
+            t = k / policy.control_hz
+            obs, _, terminated, truncated, info = env.step(
+                fig7_action(t, target, stiffness, policy.quat, policy.stiffness_rot)
+            )
+            rows.append((t + 1.0 / policy.control_hz, info["contact_force_true"], float(obs["tcp_pos"][2])))
+            if terminated or truncated:
+                break
+    finally:
+        env.close()
+    return np.array(rows).T
+
+
+def run_fig7(context: Context) -> list[Row]:
+    """Seed 001 sec. 3.2, Fig. 7 (module docstring); the stiffness is the learned ``Khat`` at mid-stroke."""
+    policy = _policy(context, "position_force")
+    targets, stiffness, _ = _profile(policy.model, 1.0 / policy.control_hz)
+    mid = len(targets) // 2
+    target = np.array([*BOARD_CENTER, targets[mid, 2]])  # the vertical reference: the demonstrated height
+    k_mid = stiffness[mid]
+    episodes = 1 if context.quick else 5
+    rows, curves = [], {}
+    for label, offset in FIG7_CASES:
+        runs = [
+            _fig7_episode(context, offset, context.seed + EVAL_SEED + i, policy, target, k_mid) for i in range(episodes)
+        ]
+        curves[label] = runs[0]
+        rmse, ratio, low = [], [], []
+        for t, force, z in runs:
+            window = t >= FIG7_FROM
+            reference = -eq10_force(t[window])
+            rmse.append(float(np.sqrt(np.mean((force[window] - reference) ** 2))))
+            ratio.append(float(force[window].mean() / reference.mean()))
+            low.append(float(z.min()))
+        has_table = offset is not None
+        ours = {
+            "force_rmse_n": float(np.mean(rmse)) if has_table else float("nan"),
+            "force_ratio": float(np.mean(ratio)) if has_table else float("nan"),
+            "min_tcp_height_m": float(np.min(low)),
+            "above_floor_rate": float(np.mean([z > TABLE_TOP_Z for z in low])),
+        }
+        claim = {
+            "table_0": "close tracking: F^P = 0 at the demonstrated height",
+            "table_minus_5cm": "F^P > 0 compensates the positional error: a slight reduction of the exerted force",
+            "no_table": "no contact; the end-effector is held above the floor by the upward F^P",
+        }[label]
+        extra = {
+            "paper_claim": claim,
+            "stiffness_eigen_n_per_m": stiffness_axes(k_mid)[0].tolist(),
+            "k_vertical_n_per_m": float(k_mid[2, 2]),
+            "reference_height_m": float(target[2]),
+        }
+        rows.append(Row(label, {"table_offset": offset}, episodes, ours, {}, extra))
+    _plot_fig7(context, curves, float(target[2]))
+    return rows
+
+
+def _plot_fig7(context: Context, curves: Mapping[str, np.ndarray], z_ref: float) -> None:
+    path = context.plot("iron_fig7.png")
+    if path is None:
+        return
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 3, figsize=(13, 3.6), sharex=True)
+    for ax, (label, offset) in zip(axes, FIG7_CASES, strict=True):
+        t, force, z = curves[label]
+        if offset is None:
+            ax.plot(t, z, "r--", label="TCP height")
+            ax.axhline(z_ref, color="k", ls="--", label="reference height")
+            ax.axhline(TABLE_TOP_Z, color="grey", label="table (floor)")
+            ax.set_ylabel("z (m)")
+        else:
+            ax.plot(t, -eq10_force(t), "k", label="reference |F3| (eq. 10)")
+            ax.plot(t, force, "r", label="measured (true contact)")
+            ax.set_ylabel("force (N)")
+        ax.set_title(f"{label} (table_offset={offset})")
+        ax.set_xlabel("t (s)")
+        ax.legend(fontsize=7)
+    fig.suptitle("seed 001 Fig. 7: eq. 10 force profile with the learned stiffness")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+# -- Fig. 10: stiffness ----------------------------------------------------------------------------------------
+def stiffness_split(stiffness: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Per state (``(K, 3, 3)`` N/m, base frame, z up): vertical stiffness ``K_zz`` and horizontal stiffness, the
+    mean eigenvalue of the horizontal block ``K[:2, :2]`` (N/m), each ``(K,)``."""
+    return stiffness[:, 2, 2], np.trace(stiffness[:, :2, :2], axis1=1, axis2=2) / 2.0
+
+
+def run_stiffness(context: Context) -> list[Row]:
+    """Seed 001 sec. 3.3.1 and Fig. 10: the learned ``K_i``; the paper finds them stiff vertically and soft
+    horizontally ("nearly flat ellipsoids")."""
+    policy = _policy(context, "position_force")
+    systems = policy.model.position
+    k_v, k_h = stiffness_split(systems.stiffness)
+    n_pos = 3 if context.quick else 6
+    ours = {
+        "stiffness_ratio_vertical_horizontal": float(np.median(k_v / k_h)),
+        "k_vertical_n_per_m": float(np.median(k_v)),
+        "k_horizontal_n_per_m": float(np.median(k_h)),
+    }
+    extra = {
+        "paper_claim": "vertical stiff, horizontal soft (elongated stiffness ellipsoids, Fig. 10)",
+        "ratio_per_state": (k_v / k_h).round(3).tolist(),
+        "k_range_n_per_m": list(POLICIES[0].fit.keywords["k_range"]),
+    }
+    _plot_stiffness(context, policy)
+    return [Row("learned", {}, n_pos, ours, {}, extra)]
+
+
+def _ellipse(ax: Any, centre: np.ndarray, matrix: np.ndarray, semi_axes: Any, **kw: Any) -> None:
+    """Draw the ellipse of the symmetric 2x2 ``matrix`` at ``centre``, semi-axes ``semi_axes(eigenvalues)``."""
+    from matplotlib.patches import Ellipse
+
+    w, v = np.linalg.eigh(matrix)
+    a = semi_axes(np.maximum(w, 0.0))
+    angle = float(np.degrees(np.arctan2(v[1, 1], v[0, 1])))
+    ax.add_patch(Ellipse(centre, 2 * a[1], 2 * a[0], angle=angle, fill=False, **kw))
+
+
+def _plot_stiffness(context: Context, policy: Seed001Policy) -> None:
+    path = context.plot("iron_stiffness.png")
+    if path is None:
+        return
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    systems = policy.model.position
+    mu, cov, k = systems.attractors, systems.covariances, systems.stiffness
+    targets, _, _ = _profile(policy.model, 1.0 / policy.control_hz)
+    fig, axes = plt.subplots(2, 1, figsize=(11, 8))
+    for ax, (i, j), name in zip(axes, ((0, 1), (0, 2)), ("top view (x-y)", "side view (x-z)"), strict=True):
+        ax.plot(targets[:, i], targets[:, j], "k-", lw=0.8, label="reproduced target x*")
+        sub = np.ix_([i, j], [i, j])
+        for m in range(len(mu)):
+            _ellipse(ax, mu[m, [i, j]], cov[m][sub], np.sqrt, color="grey", lw=0.6)
+            _ellipse(ax, mu[m, [i, j]], k[m][sub], lambda w: 5e-6 * w, color="green", lw=0.8)
+        ax.set_title(f"{name}: Sigma_i (grey, 1 std), K_i (green, 1000 N/m = 5 mm)")
+        ax.set_xlabel("xyz"[i] + " (m)")
+        ax.set_ylabel("xyz"[j] + " (m)")
+        ax.set_aspect("equal", adjustable="datalim")
+        ax.legend(fontsize=7)
+    fig.suptitle("seed 001 Fig. 10: learned covariances and stiffness along the ironing stroke")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+# -- the ironing task ----------------------------------------------------------------------------------------------
+TEACHER_EPISODES = 5  # the Iron teacher records 6 kinesthetic demos per episode: 20 would take ~10 min alone
+
+
+def run_task(context: Context) -> list[Row]:
+    """The ironing task's own success (pressed-state map, progress, path error) for both policies and the teacher
+    on the same seeded episodes (20 each for the policies; the teacher on the first :data:`TEACHER_EPISODES`)."""
+    episodes = 1 if context.quick else 20
+    seed = context.seed + EVAL_SEED
+    rows = []
+    for spec in POLICIES:
+        policy = _policy(context, spec.name)
+        evaluation, _ = evaluate_policy(spec, policy, episodes, seed, context.robot, quiet=context.quiet)
+        rows.append(_task_row(spec.name, episodes, evaluation.success_rate, evaluation.metrics))
+    n_teacher = 1 if context.quick else TEACHER_EPISODES
+    teacher = evaluate_teacher(POLICIES[0], n_teacher, seed, context.robot)
+    rows.append(_task_row("teacher", n_teacher, teacher.success_rate, teacher.metrics))
+    return rows
+
+
+def _task_row(label: str, episodes: int, success: float, metrics: Mapping[str, float]) -> Row:
+    keep = ("pressed_fraction", "progress", "path_error", "mean_force_forward", "mean_force_backward")
+    return Row(label, {}, episodes, {"success_rate": success}, {}, {k: metrics.get(k) for k in keep})
+
+
+EXPERIMENTS: tuple[Experiment, ...] = (
+    Experiment(
+        "iron_fig7",
+        "iron",
+        "001",
+        "sec. 3.2, eq. 10, Figs. 4 and 7",
+        "eq. 10 force profile (A = 25 N) tracked with the table at, 5 cm below and without, learned stiffness",
+        run_fig7,
+    ),
+    Experiment(
+        "iron_stiffness",
+        "iron",
+        "001",
+        "sec. 3.3.1, Fig. 10",
+        "learned stiffness along the ironing stroke (eq. 4): vertical over horizontal",
+        run_stiffness,
+    ),
+    Experiment(
+        "iron_task",
+        "iron",
+        "001",
+        "sec. 3.3",
+        "ironing success (pressed-state map) with and without the force profile, beside the teacher",
+        run_task,
+    ),
+)
