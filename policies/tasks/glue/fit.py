@@ -1,0 +1,40 @@
+"""Fit seed 002's gluing skill from ONE demonstration (secs. 4.2-4.4): two Cartesian DMPs and the encoded normals."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+
+from policies.models.dmp import CartesianDMP
+from policies.tasks.glue.data import GlueDemo, demo_from_episode
+from policies.tasks.glue.policy import GlueParams, GluePolicy
+
+#: RBFs per DMP (eq. 25). The approach (2.5 s) and the process (9 s, corners and the lift) of the demonstration.
+APPROACH_BASIS, PROCESS_BASIS = 30, 60
+
+
+def fit_demo(demo: GlueDemo, params: GlueParams | None = None) -> GluePolicy:
+    """The policy of one segmented demonstration (:mod:`policies.tasks.glue.data`).
+
+    * approach DMP (eqs. 20-26) on the samples up to the contact detection;
+    * process DMP on the samples from it to the end (contact and retraction, sec. 4.4.1), with the normal estimate
+      and the contact flag encoded as RBFs on its phase (eq. 27; :class:`policies.models.dmp.CartesianDMP`
+      drops eq. 27's trailing ``x``, see there).
+    """
+    a, pr = demo.approach, demo.process
+    approach = CartesianDMP.fit(demo.pos[a], demo.quat[a], demo.dt, n_basis=APPROACH_BASIS)
+    signals = np.column_stack([demo.process_normals(), demo.in_contact[pr].astype(float)])
+    process = CartesianDMP.fit(demo.pos[pr], demo.quat[pr], demo.dt, signals=signals, n_basis=PROCESS_BASIS)
+    return GluePolicy(approach, process, demo.path_start, 1.0 / demo.dt, params)
+
+
+def fit(datasets: Mapping[str, Any], seed: int = 0, episode: int = 0, **params: Any) -> GluePolicy:
+    """``PolicySpec.fit``: the policy of demonstration ``episode`` of the ``"glue"`` dataset (seed 002 teaches
+    from one); ``params`` are :class:`GlueParams` fields. ``seed`` is unused (the fit is deterministic)."""
+    dataset = datasets["glue"]
+    for i, ep in enumerate(dataset.iterate_episodes()):
+        if i == episode:
+            return fit_demo(demo_from_episode(ep.observations), GlueParams(**params))
+    raise ValueError(f"the glue dataset has no episode {episode}")
