@@ -4,7 +4,7 @@ Protocol (the default job): the teacher gives seed 004's two demonstrations (dem
 p11 alone), the skill tree is learned from them (:func:`policies.tasks.box_pick.fit.learn`), printed and drawn
 (Fig. 3 with Fig. 8 left's relation distances; Fig. 7's exploration paths), and the policy runs on every one of the
 8 valid arrangements, ``EPISODES`` seeded episodes each with the env's placement noise on; the two demonstrated
-arrangements are marked ``"seen"``. Fig. 9 is drawn for one episode of the unseen arrangement {p11, p12, p21}.
+arrangements are marked ``"seen"``. Fig. 9 is drawn for the first episode of the unseen arrangement {p11, p12, p21}.
 Robustness rows the paper does not test (default job only, ``ROBUSTNESS_EPISODES`` per arrangement to keep the run
 within ~15 minutes on one core): ``box_mass`` 0.1 and 0.6 kg and ``placement_noise`` at its maximum 0.01 m, with the
 same policy (fitted on the default demos).
@@ -35,7 +35,7 @@ from demos.box_pick_teacher import PAPER_ARRANGEMENTS
 from force_envs.tasks.box_pick import valid_arrangements
 from policies.evaluation import evaluate_policy
 from policies.experiments import Context, Experiment, Row
-from policies.protocol import Observation, rollout
+from policies.protocol import Episode, Observation
 from policies.tasks.box_pick import figures
 from policies.tasks.box_pick.data import load_episodes
 from policies.tasks.box_pick.fit import TASK, learn
@@ -85,8 +85,10 @@ def label_of(arrangement: tuple[str, ...], variant: Mapping[str, Any] | None = N
     return label + "".join(f"|{k}={v}" for k, v in (variant or {}).items())
 
 
-def _peak_force(trace: list[float]) -> float:
-    return float(max(trace)) if trace else 0.0
+def _step_record(obs: Observation, info: dict[str, Any]) -> tuple[float, np.ndarray, np.ndarray, float]:
+    """``on_step``: (time s, TCP position m, sensed force N (public observations, for Fig. 9), true contact force N
+    (``info``, for ``peak_force_n``))."""
+    return float(obs["time"][0]), obs["tcp_pos"].copy(), obs["wrench_world"][:3].copy(), info["contact_force_true"]
 
 
 def evaluate_arrangement(
@@ -96,23 +98,14 @@ def evaluate_arrangement(
     episodes: int,
     seed: int,
     variant: Mapping[str, Any] | None = None,
-) -> Row:
-    """One row: ``episodes`` seeded episodes (seeds ``seed + i``) of ``arrangement`` under ``variant``."""
+) -> tuple[Row, list[Episode], list[Execution]]:
+    """One row: ``episodes`` seeded episodes (seeds ``seed + i``) of ``arrangement`` under ``variant``; also the
+    episodes (their traces from :func:`_step_record`) and the policy's final states."""
     from policies.tasks.box_pick import POLICIES
 
-    spec = POLICIES[0]
     tracked = TrackedPolicy(policy)
     kwargs = {"arrangement": arrangement, **dict(variant or {})}
-    ev, done = evaluate_policy(
-        spec,
-        tracked,
-        episodes,
-        seed,
-        ctx.robot,
-        kwargs,
-        on_step=lambda obs, info: info["contact_force_true"],
-        quiet=True,
-    )
+    ev, done = evaluate_policy(POLICIES[0], tracked, episodes, seed, ctx.robot, kwargs, _step_record, quiet=True)
     states = tracked.close()
     names = figures.skill_names(policy.tree)
     failures = Counter(
@@ -122,21 +115,15 @@ def evaluate_arrangement(
         "success_rate": ev.success_rate,
         "touches_mean": ev.metrics["touches"],
         "completion_time_s": ev.metrics["completion_time"],
-        "peak_force_n": float(np.mean([_peak_force(e.trace) for e in done])),
+        "peak_force_n": float(np.mean([max(step[3] for step in e.trace) for e in done])),
         "disturbed_rate": ev.metrics["boxes_disturbed"],
     }
-    row = Row(
-        label_of(arrangement, variant),
-        {**kwargs, "arrangement": list(arrangement)},
-        episodes,
-        ours,
-        {},
-        {
-            "seen": arrangement in PAPER_ARRANGEMENTS,
-            "paper_claim": "success (seed 004 video)",
-            "failures": dict(failures),
-        },
-    )
+    extra = {
+        "seen": arrangement in PAPER_ARRANGEMENTS,
+        "paper_claim": "success (seed 004 video)",
+        "failures": dict(failures),
+    }
+    row = Row(label_of(arrangement, variant), {**kwargs, "arrangement": list(arrangement)}, episodes, ours, {}, extra)
     if not ctx.quiet:
         print(
             f"{row.label:34s} success {ev.success_rate:.2f}  touches {ours['touches_mean']:.1f}  "
@@ -144,41 +131,18 @@ def evaluate_arrangement(
             f"disturbed {ours['disturbed_rate']:.2f}  {dict(failures) or ''}",
             flush=True,
         )
-    return row
+    return row, done, states
 
 
-def draw_fig9(ctx: Context, policy: BoxPickPolicy, seed: int) -> None:
-    """Fig. 9: one episode of the unseen arrangement {p11, p12, p21}, position and sensed force (public
-    observations) with the skill boundaries."""
+def draw_fig9(ctx: Context, policy: BoxPickPolicy, episode: Episode, state: Execution) -> None:
+    """Fig. 9: an episode of the unseen arrangement {p11, p12, p21}: position and sensed force with the skill
+    boundaries."""
     path = ctx.plot("box_pick_fig9_execution.png")
     if path is None:
         return
-    import gymnasium as gym
-
-    from policies.tasks.box_pick import POLICIES
-
-    env = gym.make(POLICIES[0].task_env_id, **POLICIES[0].gym_kwargs(ctx.robot, {"arrangement": FIG9_ARRANGEMENT}))
-    tracked = TrackedPolicy(policy)
-    try:
-        episode = rollout(
-            env,
-            tracked,
-            seed,
-            on_step=lambda obs, info: (float(obs["time"][0]), obs["tcp_pos"].copy(), obs["wrench_world"][:3].copy()),
-        )
-    finally:
-        env.close()
-    (state,) = tracked.close()
     t, p, f = (np.array([step[k] for step in episode.trace]) for k in range(3))
-    figures.execution(
-        t,
-        p,
-        f,
-        state.log,
-        figures.skill_names(policy.tree),
-        f"unseen arrangement {{{', '.join(FIG9_ARRANGEMENT)}}}: success {episode.success}",
-        path,
-    )
+    title = f"unseen arrangement {{{', '.join(FIG9_ARRANGEMENT)}}}: success {episode.success}"
+    figures.execution(t, p, f, state.log, figures.skill_names(policy.tree), title, path)
 
 
 def run_generalisation(ctx: Context) -> list[Row]:
@@ -200,21 +164,21 @@ def run_generalisation(ctx: Context) -> list[Row]:
         path = ctx.plot(name)
         if path is not None:
             draw(learned, path)
-    draw_fig9(ctx, policy, ctx.seed + 9)
     arrangements = valid_arrangements()
     if ctx.quick:
         arrangements = [a for a in arrangements if a in PAPER_ARRANGEMENTS or a == FIG9_ARRANGEMENT]
     episodes = 1 if ctx.quick else EPISODES
-    rows = [
-        evaluate_arrangement(ctx, policy, a, episodes, ctx.seed + 1000 * (k + 1)) for k, a in enumerate(arrangements)
-    ]
+    rows = []
+    for k, arrangement in enumerate(arrangements):
+        row, done, states = evaluate_arrangement(ctx, policy, arrangement, episodes, ctx.seed + 1000 * (k + 1))
+        rows.append(row)
+        if arrangement == FIG9_ARRANGEMENT:
+            draw_fig9(ctx, policy, done[0], states[0])
     if not ctx.quick:
         for v, variant in enumerate(ROBUSTNESS):
-            seeds = [ctx.seed + 1000 * (k + 1) + 100 * (v + 1) for k in range(len(arrangements))]
-            rows += [
-                evaluate_arrangement(ctx, policy, a, ROBUSTNESS_EPISODES, s, variant)
-                for a, s in zip(arrangements, seeds, strict=True)
-            ]
+            for k, arrangement in enumerate(arrangements):
+                seed = ctx.seed + 1000 * (k + 1) + 100 * (v + 1)
+                rows.append(evaluate_arrangement(ctx, policy, arrangement, ROBUSTNESS_EPISODES, seed, variant)[0])
     return rows
 
 

@@ -260,20 +260,25 @@ class BoxPickPolicy:
 
     # -- save / load -------------------------------------------------------------------------------------------
     def to_arrays(self) -> dict[str, np.ndarray]:
+        """Fitted state; ``policies.save`` takes finite arrays only, so the unused thresholds (``inf``, NaN) and
+        the non-HE ``explore_after`` (NaN) are stored as 0 with the mask ``threshold_used``."""
+        used = np.isfinite(self.thresholds)
         return {
             **nest("tree", self.tree.to_arrays()),
-            "thresholds": self.thresholds,
-            "explore_after": self.explore_after,
+            "thresholds": np.where(used, self.thresholds, 0.0),
+            "threshold_used": used,
+            "explore_after": np.nan_to_num(self.explore_after, nan=0.0),
             "control_hz": np.asarray(self.control_hz),
             "params": self.params.to_array(),
         }
 
     @classmethod
     def from_arrays(cls, arrays: dict[str, np.ndarray]) -> BoxPickPolicy:
+        tree = SkillTree.from_arrays(unnest("tree", arrays))
+        he = np.array([s.label is Label.HE for s in tree.skills])
+        thresholds = np.where(arrays["threshold_used"], arrays["thresholds"], np.inf)
+        thresholds[~he] = np.nan
+        explore_after = np.where(he, arrays["explore_after"], np.nan)
         return cls(
-            SkillTree.from_arrays(unnest("tree", arrays)),
-            arrays["thresholds"],
-            arrays["explore_after"],
-            float(arrays["control_hz"]),
-            ExecutionParams.from_array(arrays["params"]),
+            tree, thresholds, explore_after, float(arrays["control_hz"]), ExecutionParams.from_array(arrays["params"])
         )
