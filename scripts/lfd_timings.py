@@ -69,7 +69,7 @@ def lfd_timings(seed: int = 0) -> dict[str, float]:
     model, out["hsmm_fit_s"] = _timed(lambda: fit_hsmm(demos, n_states, pose, twist, force, max_iter=20))
     filt, reg = HSMMForwardFilter(model), BeliefRegressor(model)
     x = demos[0][100, list(pose)]
-    out["hsmm_forward_gmr_step_us"] = _per_call_us(lambda: reg.predict(x, filt.step(x)))
+    out["hsmm_forward_gmr_step_us"] = _per_call_us(lambda: reg.regress(x, filt.step(x)))
 
     # Mixture of PD systems (seed 001): 5 demos x 1000 samples in 3-D with a force profile.
     pos = [d[:, :3] * 0.1 for d in _demos(rng, 5, 1000, 3)]

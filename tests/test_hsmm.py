@@ -239,7 +239,7 @@ def test_belief_regression_is_the_weighted_per_state_conditional_mean():
     cond = np.array(cond)
     assert np.abs(cond[:, 0] - model.means[:, 2]).max() > 0.01  # the gain matters at this pose
     for h in (np.eye(5)[2], np.array([0.1, 0.2, 0.3, 0.4, 0.0])):
-        twist, force = reg.predict(x, h)
+        twist, force = reg.regress(x, h)
         np.testing.assert_allclose(np.r_[twist, force], h @ cond, atol=1e-12)
         assert twist.shape == (2,) and force.shape == (1,)
 
@@ -272,7 +272,7 @@ def test_save_load_round_trip(tmp_path):
         p = z[list(POSE)]
         h1, h2 = f1.step(p), f2.step(p)
         np.testing.assert_array_equal(h1, h2)
-        np.testing.assert_array_equal(np.r_[r1.predict(p, h1)], np.r_[r2.predict(p, h2)])
+        np.testing.assert_array_equal(np.r_[r1.regress(p, h1)], np.r_[r2.regress(p, h2)])
 
 
 def test_inputs_are_validated():
@@ -289,4 +289,4 @@ def test_inputs_are_validated():
     with pytest.raises(ValueError, match="topology"):
         fit_hsmm([np.zeros((50, 5))], 5, POSE, topology="ergodic")
     with pytest.raises(ValueError, match="h must"):
-        BeliefRegressor(model).predict(np.zeros(2), np.ones(3) / 3)
+        BeliefRegressor(model).regress(np.zeros(2), np.ones(3) / 3)

@@ -15,7 +15,7 @@ are the caller's; time is counted in control ticks (durations in ticks, ``dt`` i
 Public API: :class:`HiddenSemiMarkovModel` (parameters, ``score``, ``sample``, save/load), :func:`fit_hsmm`
 (EM), :class:`HSMMForwardFilter` (``reset`` / ``step(x_pose) -> h``), :class:`BeliefRegressor` (eqs. 9-11, on
 top of :mod:`policies.gmr`) and :func:`integrate_pose` (eqs. 12-13). A control tick is
-``h = filt.step(pose); twist, force = reg.predict(pose, h); x, q = integrate_pose(...)``.
+``h = filt.step(pose); twist, force = reg.regress(pose, h); x, q = integrate_pose(...)``.
 
 Choices where the paper is ambiguous or wrong:
 
@@ -719,7 +719,7 @@ class BeliefRegressor:
         self._n_twist = len(model.twist_idx)
         self._n_states = model.n_states
 
-    def predict(self, x_pose: np.ndarray, h: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def regress(self, x_pose: np.ndarray, h: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``twist (len(twist_idx),)``, ``force (len(force_idx),)`` at ``x_pose`` with belief ``h (N,)``."""
         h = np.asarray(h, dtype=float)
         if h.shape != (self._n_states,):
