@@ -1,0 +1,33 @@
+"""Seed 003 sec. IV-A on Door-v0's lever handle: the HSMM-GMR skill with contact-probability stiffness (D = 10
+demonstrations, N = 15 states) and Table I's reproduction (``door_handle_table1``)."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+from policies.tasks.door.lever_handle.experiments import N_STATES, POS_STD, TABLE_1
+from policies.tasks.registry import PolicySpec
+from policies.tasks.seed003.fit import fit_skill
+from policies.tasks.seed003.policy import CONTROL_HZ, HSMMSkillPolicy
+
+TASK = "door_lever_handle"
+
+
+def fit(datasets: Mapping[str, Any], seed: int = 0, n_states: int = N_STATES) -> HSMMSkillPolicy:
+    """Seed 003 secs. III and IV-A on the lever-handle demonstrations (``n_states`` = N, the paper's 15)."""
+    return fit_skill(datasets[TASK], n_states, POS_STD, with_force=True, select_stiffness=True, seed=seed)
+
+
+POLICIES: tuple[PolicySpec, ...] = (
+    PolicySpec(
+        task=TASK,
+        name="hsmm",
+        fit=fit,
+        control="impedance",
+        control_hz=CONTROL_HZ,
+        description="seed 003 sec. IV-A: HSMM-GMR pose + force feed-forward, belief-selected stiffness (N = 15)",
+    ),
+)
+
+EXPERIMENTS = (TABLE_1,)
