@@ -12,7 +12,7 @@ Push bar (seed 001 secs. 2-3, 3.4; :func:`record_push_bar`), in two phases as in
    t = -ln(s)/alpha), their mean as the attractor path and, per sample, the stiffness of seed 001 eq. 4 from the
    inverse covariance across demonstrations (eigenvalues rescaled linearly to [k_min, k_max] = [150, 1000] N/m
    over the whole profile; orientation constant, as in the paper). This is a teacher-side stand-in for the
-   paper's mixture of PD systems (eqs. 1-3, which :mod:`policies.pd_mixture` implements; a teacher may not import
+   paper's mixture of PD systems (eqs. 1-3, which :mod:`policies.models.pd_mixture` implements; a teacher may not import
    the policy layer).
 2. Force profile, haptic input during replay (``control="impedance"``): the robot replays the positional profile
    at that stiffness while the person, at a haptic device in a master-slave link, adds the force they want the
@@ -48,7 +48,7 @@ import numpy as np
 
 from demos.person import HandParams, Variability, hand_wrench, smooth_noise, speed_profile
 from demos.teachers import Recording
-from force_envs.control.action_modes import Impedance
+from force_envs.control.command import impedance_action
 from force_envs.control.command import ImpedanceCommand
 from force_envs.sim.rotations import quat_mul, rotvec_to_quat
 from force_envs.tasks.door import DEG, DOOR_T, DOOR_X, HINGE_Y, LEVER_HANDLE, LEVER_HUB, PUSH_BAR, tool_down_quat
@@ -222,7 +222,7 @@ def position_profile(teachings: list[Teaching], k_range: tuple[float, float] = K
 def replay_command(profile: Profile, i: int, wrench: np.ndarray) -> np.ndarray:
     """The impedance action replaying sample ``i`` of ``profile`` (held at its end) with a feed-forward ``wrench``."""
     j = min(i, len(profile.pos) - 1)
-    return Impedance.pack(
+    return impedance_action(
         ImpedanceCommand(
             pos=profile.pos[j],
             quat=tool_down_quat(),

@@ -39,7 +39,7 @@ import numpy as np
 
 from demos.person import HandParams, Variability, hand_wrench, smooth_noise, speed_profile
 from demos.teachers import Recording
-from force_envs.control.action_modes import Impedance
+from force_envs.control.command import impedance_action
 from force_envs.control.admittance import AdmittanceParams, TeachingController
 from force_envs.control.command import ImpedanceCommand
 from force_envs.sim.rotations import quat_to_mat
@@ -200,7 +200,7 @@ def teach(
         total = w + np.r_[f_env, obs["wrench_world"][3:] - np.cross(lever, f_env)]
         controller.step(total, v, f_env)
         adm = controller.admittance
-        action = Impedance.pack(
+        action = impedance_action(
             ImpedanceCommand(
                 pos=adm.pos,
                 quat=adm.quat,

@@ -44,7 +44,7 @@ import numpy as np
 
 from demos.person import HandParams, Variability, hand_wrench, smooth_noise, speed_profile
 from demos.teachers import Recording
-from force_envs.control.action_modes import Impedance
+from force_envs.control.command import impedance_action
 from force_envs.control.command import ImpedanceCommand
 from force_envs.tasks.iron import IRON_QUAT, PATH_LENGTH, s_path
 
@@ -204,7 +204,7 @@ def replay_actions(targets: np.ndarray, force: np.ndarray) -> np.ndarray:
     """Impedance actions (T, 24): the replay target with :data:`REPLAY_STIFFNESS` plus the feed-forward force."""
     return np.asarray(
         [
-            Impedance.pack(
+            impedance_action(
                 ImpedanceCommand(
                     pos=p,
                     quat=IRON_QUAT,

@@ -53,7 +53,7 @@ import numpy as np
 
 from demos.person import Variability, smooth_noise
 from demos.teachers import Recording
-from force_envs.control.action_modes import Impedance
+from force_envs.control.command import impedance_action
 from force_envs.control.command import ImpedanceCommand
 from force_envs.sim.rotations import IDENTITY, quat_mul, quat_to_mat, rotvec_to_quat
 
@@ -111,7 +111,7 @@ def _command(
     frame: np.ndarray = IDENTITY,
 ) -> np.ndarray:
     """The 24-D impedance action for a target pose, stiffness (in ``frame``) and feed-forward wrench (world)."""
-    return Impedance.pack(
+    return impedance_action(
         ImpedanceCommand(
             pos=pos,
             quat=quat,

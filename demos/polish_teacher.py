@@ -22,7 +22,7 @@ import numpy as np
 
 from demos.person import HandParams, Variability, hand_wrench, smooth_noise, speed_profile
 from demos.teachers import Recording
-from force_envs.control.action_modes import Impedance
+from force_envs.control.command import impedance_action
 from force_envs.control.command import ImpedanceCommand
 from force_envs.sim.rotations import quat_to_mat
 from force_envs.tasks.polish import sensed_normal_force, tool_quat
@@ -128,7 +128,7 @@ def replay_actions(teaching: Teaching, hold_steps: int = 190, overrun: float = 0
     trajectory, then ``overrun`` (m) further along its last direction and a hold (1.5 s at 125 Hz): the person's
     stroke ends a little past the path end, which the replay's contact point lags by about a millimetre."""
     actions = [
-        Impedance.pack(
+        impedance_action(
             ImpedanceCommand(
                 pos=p,
                 quat=q,
@@ -142,7 +142,7 @@ def replay_actions(teaching: Teaching, hold_steps: int = 190, overrun: float = 0
     direction = teaching.pos[-1] - teaching.pos[-30]
     tool_z = quat_to_mat(teaching.quat[-1])[:, 2]
     direction -= np.dot(direction, tool_z) * tool_z
-    end = Impedance.pack(
+    end = impedance_action(
         ImpedanceCommand(
             pos=teaching.pos[-1] + overrun * direction / max(np.linalg.norm(direction), 1e-9),
             quat=teaching.quat[-1],

@@ -1,8 +1,8 @@
 """Speed figures: env steps per second, simulated seconds per wall second, and the ratio to raw ``mj_step``.
 
-    python scripts/bench.py --task polish [--steps 2000] [--json out.json]
-    python scripts/bench.py --task peg_in_hole [--episodes 2]   # any key of demos.teachers.TEACHERS
-    python scripts/bench.py --section lfd      # per-step and fit times of the LfD models (policies.benchmark)
+    force-envs bench --task polish [--steps 2000] [--json out.json]
+    force-envs bench --task peg_in_hole [--episodes 2]   # any key of demos.teachers.TEACHERS
+    force-envs bench --section lfd      # per-step and fit times of the LfD models (scripts/lfd_timings.py)
 
 Polish: for each robot (Jaco, floating) and control rate (20, 125 Hz), the env runs a polishing stroke in contact
 (impedance mode, ~11 N while sliding along the path). Other tasks, for each robot: "teacher", the task's scripted
@@ -17,22 +17,17 @@ figures are for one core.
 from __future__ import annotations
 
 import argparse
-import sys
 import time
-from pathlib import Path
 
 import gymnasium as gym
 import mujoco
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-
-import force_envs  # noqa: E402,F401
-import force_envs.env as env_module  # noqa: E402
-from demos.teachers import TEACHERS  # noqa: E402
-from force_envs.control.action_modes import Impedance  # noqa: E402
-from force_envs.control.command import ImpedanceCommand  # noqa: E402
-from scripts._common import write_json  # noqa: E402
+import force_envs  # noqa: F401
+import force_envs.env as env_module
+from demos.teachers import TEACHERS
+from force_envs.control.command import ImpedanceCommand, impedance_action
+from scripts._common import write_json
 
 
 class _StepTimer:
@@ -109,7 +104,7 @@ def bench_teacher(task: str, robot: str, episodes: int) -> tuple[dict, _Tape]:
         run(tape)
     row = {
         "robot": robot,
-        "control_hz": float(env.unwrapped.metadata["render_fps"]),
+        "control_hz": 1.0 / env.unwrapped.dt,
         "workload": "teacher",
         "steps": timer.steps,
         **timer.figures(),
@@ -125,7 +120,7 @@ def bench_replay(tape: _Tape, control_hz: float) -> dict:
     kwargs = {**spec.kwargs, "control": "impedance", "control_hz": control_hz, "max_episode_seconds": 1e6}
     env = gym.make(spec.id, **kwargs)
     env.reset(**tape.reset_kwargs)
-    rate = tape.env.unwrapped.metadata["render_fps"]
+    rate = 1.0 / tape.env.unwrapped.dt
     gripper = env.unwrapped.gripper is not None
     actions = []
     for k in range(int(len(tape.obs) * control_hz / rate)):
@@ -138,7 +133,7 @@ def bench_replay(tape: _Tape, control_hz: float) -> dict:
             stiffness_rot=[60.0] * 3,
             wrench=np.r_[-o["wrench_world"][:3], 0.0, 0.0, 0.0],
         )
-        a = Impedance.pack(command)
+        a = impedance_action(command)
         actions.append(np.r_[a, tape.actions[i][-1]].astype(np.float32) if gripper else a)
     with _StepTimer() as timer:
         for a in actions:
@@ -159,7 +154,7 @@ def bench_polish(robot: str, control_hz: float, steps: int) -> dict:
     up = np.array([0.0, 0.0, 1.0])
     # TCP targets 4 mm into the surface (sphere pad: TCP = p + r (n - z) touches at p), plus a 5 N push.
     actions = [
-        Impedance.pack(
+        impedance_action(
             ImpedanceCommand(
                 pos=p + task.pad_radius * (n - up) - 0.004 * n,
                 quat=obs["tcp_quat"],
@@ -193,7 +188,7 @@ def main(argv: list[str] | None = None) -> dict:
     parser.add_argument("--json", default=None)
     args = parser.parse_args(argv)
     if args.section == "lfd":
-        from policies.benchmark import lfd_timings
+        from scripts.lfd_timings import lfd_timings
 
         timings = lfd_timings()
         for key, value in timings.items():

@@ -14,11 +14,11 @@ import numpy as np
 
 from force_envs.control.cusum import Cusum
 from force_envs.control.normal_estimator import SurfaceNormalEstimator
-from policies.dmp import CartesianDMP
-from policies.gmr import fit_gmm
-from policies.hsmm import BeliefRegressor, HiddenSemiMarkovModel, HSMMForwardFilter, fit_hsmm
-from policies.pd_mixture import PDMixture
-from policies.quaternion import exp as quat_exp
+from policies.models.dmp import CartesianDMP
+from policies.models.gmr import fit_gmm
+from policies.models.hsmm import BeliefRegressor, HiddenSemiMarkovModel, HSMMForwardFilter, fit_hsmm
+from policies.models.pd_mixture import PDMixture
+from policies.models.quaternion import exp as quat_exp
 
 
 def _per_call_us(fn: Callable[[], object], n: int = 2000) -> float:

@@ -1,7 +1,7 @@
 """Record scripted-human teacher demonstrations to a Minari dataset.
 
-    python scripts/record_demos.py --task polish --paths 18 --episodes 5 --robot jaco --out datasets
-    python scripts/record_demos.py --task peg_in_hole --episodes 50 --seed 0 --env-kwargs '{"fit": "peg1_hole1"}'
+    force-envs record --task polish --paths 18 --episodes 5 --robot jaco --out datasets
+    force-envs record --task peg_in_hole --episodes 50 --seed 0 --env-kwargs '{"fit": "peg1_hole1"}'
 
 Tasks and datasets: :data:`demos.teachers.TEACHERS` (``--episodes`` defaults to the paper's number of demos;
 for polish it is the number per path and ``--paths`` paths are spread evenly over 360 degrees). ``--env-kwargs`` is
@@ -11,40 +11,36 @@ a JSON object of extra ``gym.make`` keywords (task variants). Prints teacher suc
 from __future__ import annotations
 
 import argparse
-import json
-import sys
 import time
-from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-
-import force_envs  # noqa: E402,F401
-from demos.recorder import write_dataset  # noqa: E402
-from demos.teachers import TEACHERS, record  # noqa: E402
-from scripts._common import write_json  # noqa: E402
+import force_envs  # noqa: F401
+from demos.recorder import write_dataset
+from demos.teachers import TEACHERS, record
+from scripts._common import EpisodeProgress, env_kwargs_argument, write_json
 
 DATASET_IDS = {task: info.dataset_id for task, info in TEACHERS.items()}
 
 
 def main(argv: list[str] | None = None) -> dict:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--task", choices=sorted(TEACHERS), default="polish")
-    parser.add_argument("--robot", choices=("jaco", "floating"), default="jaco")
+    parser = argparse.ArgumentParser(prog="force-envs record", description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--task", choices=sorted(TEACHERS), default="polish", help="teacher task to record")
+    parser.add_argument("--robot", choices=("jaco", "floating"), default="jaco", help="robot of the recording")
     parser.add_argument("--paths", type=int, default=None, help="polish only: demonstrated paths (seed 000: 36)")
     parser.add_argument("--episodes", type=int, default=None, help="demonstrations (default: the paper's number)")
-    parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--env-kwargs", type=json.loads, default={}, help="JSON object of gym.make keywords")
+    parser.add_argument("--seed", type=int, default=0, help="env seed of the first demonstration")
+    env_kwargs_argument(parser)
     parser.add_argument("--out", default="datasets", help="datasets root folder (like MINARI_DATASETS_PATH)")
+    parser.add_argument("--overwrite", action="store_true", help="replace an existing dataset of this task")
+    parser.add_argument("--quiet", action="store_true", help="no progress bar")
     parser.add_argument("--json", default=None, help="write the printed figures to this JSON file")
     args = parser.parse_args(argv)
     info = TEACHERS[args.task]
     episodes = info.paper_episodes if args.episodes is None else args.episodes
     if episodes < 1:
         parser.error("--episodes must be >= 1")
-    if not isinstance(args.env_kwargs, dict):
-        parser.error("--env-kwargs must be a JSON object")
     options = {}
     if args.task == "polish":
         options["paths"] = 18 if args.paths is None else args.paths
@@ -52,17 +48,21 @@ def main(argv: list[str] | None = None) -> dict:
         parser.error("--paths applies to --task polish only")
 
     t0 = time.perf_counter()
-    run, env, successes = record(args.task, args.robot, episodes, args.seed, args.env_kwargs, **options)
-    ds = write_dataset(
-        env,
-        run,
-        info.dataset_id,
-        args.out,
-        description=f"{info.description}; {episodes} demos, robot {args.robot}, seed {args.seed}, {options}",
-        overwrite=True,
-    )
+    try:
+        run, env, successes = record(args.task, args.robot, episodes, args.seed, args.env_kwargs, **options)
+        total = episodes * options.get("paths", 1)
+        ds = write_dataset(
+            env,
+            lambda recording_env: run(EpisodeProgress(recording_env, total, args.task, args.quiet)),
+            info.dataset_id,
+            args.out,
+            description=f"{info.description}; {episodes} demos, robot {args.robot}, seed {args.seed}, {options}",
+            overwrite=args.overwrite,
+        )
+    except (FileExistsError, TypeError, ValueError) as exc:
+        raise SystemExit(f"force-envs record: {exc}") from None
     lengths = [len(ep.rewards) for ep in ds.iterate_episodes()]
-    rate = env.unwrapped.metadata["render_fps"]
+    rate = 1.0 / env.unwrapped.dt
     figures = {
         "task": args.task,
         "robot": args.robot,

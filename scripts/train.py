@@ -1,7 +1,7 @@
 """Train an RL baseline (stable-baselines3 SAC) on a task, optionally warm-started from teacher demonstrations.
 
-    python scripts/train.py --task polish --steps 20000 --control-hz 125 --demos datasets --out results/sac_polish
-    python scripts/train.py --task door_lever_handle --steps 20000   # any key of demos.teachers.TEACHERS
+    force-envs train --task polish --steps 20000 --control-hz 125 --demos datasets --out results/sac_polish
+    force-envs train --task door_lever_handle --steps 20000   # any key of demos.teachers.TEACHERS
 
 With ``--demos``, the replay buffer is seeded with the recorded demonstrations re-expressed in the agent's action
 mode (``policies.rl``); use ``--control-hz`` equal to the rate they were recorded at (125 Hz for most tasks).
@@ -12,52 +12,61 @@ Needs the ``rl`` extra (torch, stable-baselines3). Prints the evaluation metrics
 from __future__ import annotations
 
 import argparse
-import sys
 import time
 from pathlib import Path
 
 import gymnasium as gym
-import numpy as np
+from tqdm.auto import tqdm
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-
-import force_envs  # noqa: E402,F401
-from demos.recorder import load_dataset  # noqa: E402
-from demos.teachers import TEACHERS  # noqa: E402
-from policies.rl import demo_transitions, seed_replay_buffer  # noqa: E402
-from scripts._common import write_json  # noqa: E402
+import force_envs  # noqa: F401
+from demos.recorder import load_dataset
+from demos.teachers import TEACHERS
+from policies.evaluation import Evaluation
+from policies.protocol import rollout
+from policies.rl import demo_transitions, seed_replay_buffer
+from scripts._common import write_json
 
 
 def evaluate(model, env: gym.Env, episodes: int, seed: int) -> dict[str, float]:
-    """Mean over ``episodes`` held-out episodes of every scalar the task reports at the episode end."""
-    rows: list[dict[str, float]] = []
-    for i in range(episodes):
-        obs, _ = env.reset(seed=seed + i)
-        while True:
-            action, _ = model.predict(obs, deterministic=True)
-            obs, _, terminated, truncated, info = env.step(action)
-            if terminated or truncated:
-                rows.append({k: float(v) for k, v in info.items() if np.isscalar(v) and not isinstance(v, str)})
-                break
-    means = {}
-    for k in sorted(set().union(*rows)):
-        finite = [r[k] for r in rows if np.isfinite(r.get(k, np.nan))]
-        means[k] = float(np.mean(finite)) if finite else float("nan")
-    return means
+    """Mean over ``episodes`` held-out episodes (seeds ``seed + i``) of every scalar the task reports at the end."""
+    return Evaluation.of(rollout(env, model, seed=seed + i).info for i in range(episodes)).metrics
+
+
+def progress_callback(total: int, quiet: bool):
+    """An SB3 callback showing a tqdm bar over the training steps (ETA), silent under ``quiet`` or off a terminal
+    (SB3's own ``progress_bar`` needs ``rich``)."""
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    class Progress(BaseCallback):
+        def __init__(self) -> None:
+            super().__init__()
+            self.bar = tqdm(total=total, desc="train", disable=True if quiet else None, dynamic_ncols=True)
+
+        def _on_step(self) -> bool:
+            self.bar.update(1)
+            return True
+
+        def _on_training_end(self) -> None:
+            self.bar.close()
+
+    return Progress()
 
 
 def main(argv: list[str] | None = None) -> dict:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--task", choices=sorted(TEACHERS), default="polish")
-    parser.add_argument("--robot", choices=("jaco", "floating"), default="floating")
-    parser.add_argument("--control", choices=("delta_pose", "variable_impedance"), default="delta_pose")
-    parser.add_argument("--control-hz", type=float, default=20.0)
-    parser.add_argument("--steps", type=int, default=20000)
+    parser = argparse.ArgumentParser(prog="force-envs train", description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--task", choices=sorted(TEACHERS), default="polish", help="task (its env and variant)")
+    parser.add_argument("--robot", choices=("jaco", "floating"), default="floating", help="robot of the env")
+    parser.add_argument("--control", choices=("delta_pose", "variable_impedance"), default="delta_pose",
+                        help="the agent's action mode")
+    parser.add_argument("--control-hz", type=float, default=20.0, help="the agent's rate (Hz)")
+    parser.add_argument("--steps", type=int, default=20000, help="environment steps of training")
     parser.add_argument("--demos", default=None, help="datasets root with the task's teacher demos")
-    parser.add_argument("--eval-episodes", type=int, default=5)
-    parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--out", default="results/sac_polish")
-    parser.add_argument("--json", default=None)
+    parser.add_argument("--eval-episodes", type=int, default=5, help="deterministic evaluation episodes")
+    parser.add_argument("--seed", type=int, default=0, help="seed of SAC and the env")
+    parser.add_argument("--out", default="results/sac_polish", help="where to save the SB3 model (.zip)")
+    parser.add_argument("--quiet", action="store_true", help="no progress bar")
+    parser.add_argument("--json", default=None, help="write the printed figures to this JSON file")
     args = parser.parse_args(argv)
     from stable_baselines3 import SAC
 
@@ -77,12 +86,12 @@ def main(argv: list[str] | None = None) -> dict:
     seeded = 0
     if args.demos:
         ds = load_dataset(info.dataset_id, args.demos)
-        rate = ds.recover_environment().unwrapped.metadata["render_fps"]
+        rate = 1.0 / ds.recover_environment().unwrapped.dt
         if abs(rate - args.control_hz) > 1e-6:
             raise SystemExit(f"demos were recorded at {rate} Hz; train with --control-hz {rate} to use them")
         seeded = seed_replay_buffer(model.replay_buffer, demo_transitions(ds.iterate_episodes(), args.control))
     t0 = time.perf_counter()
-    model.learn(total_timesteps=args.steps)
+    model.learn(total_timesteps=args.steps, callback=progress_callback(args.steps, args.quiet))
     train_s = time.perf_counter() - t0
     path = Path(args.out)
     path.parent.mkdir(parents=True, exist_ok=True)

@@ -11,8 +11,7 @@ import pytest
 import demos.box_pick_teacher as teacher
 import force_envs  # noqa: F401
 from demos.recorder import write_dataset
-from force_envs.control.action_modes import Impedance
-from force_envs.control.command import ImpedanceCommand
+from force_envs.control.command import ImpedanceCommand, impedance_action
 from force_envs.tasks.box_pick import NAMES, cell_center, target_of, valid_arrangements
 
 ENV = "force_envs/BoxPick-v0"
@@ -20,7 +19,7 @@ ENV = "force_envs/BoxPick-v0"
 
 def _hold_action(obs: dict, gripper: float) -> np.ndarray:
     cmd = ImpedanceCommand(pos=obs["tcp_pos"], quat=obs["tcp_quat"], stiffness_pos=[1000.0] * 3)
-    return np.r_[Impedance.pack(cmd), gripper].astype(np.float32)
+    return np.r_[impedance_action(cmd), gripper].astype(np.float32)
 
 
 @pytest.fixture(scope="module")

@@ -1,10 +1,10 @@
-"""Tests for policies.contact_stiffness on forces from known Exp + Gaussian mixtures (seed 003 eqs. 15-20)."""
+"""Tests for policies.models.contact_stiffness on forces from known Exp + Gaussian mixtures (seed 003 eqs. 15-20)."""
 
 import numpy as np
 import pytest
 
 import policies
-from policies.contact_stiffness import ContactMixture, ContactStiffness
+from policies.models.contact_stiffness import ContactMixture, ContactStiffness
 
 RATE = np.array([2.0, 0.5, 1.0])  # 1/N
 MEAN = np.array([8.0, 15.0, 6.0])  # N

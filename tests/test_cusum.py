@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from force_envs.control.cusum import Cusum, contact_alarms, cusum_arl, cusum_statistic, cusum_threshold
-from policies.serialization import load, save
+from policies.models.serialization import load, save
 
 SPEED = 0.05  # m/s, approach along -z
 FORCE_NOISE = 2.0  # N per axis, so sigma(phi) = SPEED * FORCE_NOISE = 0.1 W

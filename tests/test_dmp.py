@@ -1,16 +1,14 @@
-"""Tests for policies.dmp: demo reproduction, goal change, unit quaternions, phase-encoded signals, saving."""
-
-import time
+"""Tests for policies.models.dmp: demo reproduction, goal change, unit quaternions, phase-encoded signals, saving."""
 
 import numpy as np
 import pytest
 
 import policies
-from policies.dmp import CartesianDMP
-from policies.quaternion import conjugate as quat_conj
-from policies.quaternion import exp as quat_exp
-from policies.quaternion import log as quat_log
-from policies.quaternion import multiply as quat_mul
+from policies.models.dmp import CartesianDMP
+from policies.models.quaternion import conjugate as quat_conj
+from policies.models.quaternion import exp as quat_exp
+from policies.models.quaternion import log as quat_log
+from policies.models.quaternion import multiply as quat_mul
 
 DT = 0.002
 T = 1001
@@ -141,16 +139,3 @@ def test_bad_online_input_raises():
         dmp.set_goal(q=np.array([2.0, 0, 0, 0]))
     with pytest.raises(ValueError):
         dmp.reset(p=np.array([np.nan, 0, 0]))
-
-
-def test_step_is_fast():
-    p, q, normals = _demo()
-    dmp = CartesianDMP.fit(p, q, DT, signals=normals)
-    n = 2000
-    t0 = time.perf_counter()
-    for _ in range(n):
-        dmp.step(DT)
-        dmp.signal()
-    per_step = (time.perf_counter() - t0) / n
-    print(f"DMP step + signal: {per_step * 1e6:.1f} us")
-    assert per_step < 300e-6  # target < 100 us; loose bound for a shared machine

@@ -17,8 +17,7 @@ from demos.door_teacher import (
     teach_lever_handle,
     teach_push_bar,
 )
-from force_envs.control.action_modes import Impedance
-from force_envs.control.command import ImpedanceCommand
+from force_envs.control.command import ImpedanceCommand, impedance_action
 from force_envs.reference import DemoReference
 from force_envs.tasks.door import DEG, LEVER_HANDLE, PUSH_BAR, tool_down_quat
 
@@ -43,7 +42,7 @@ def _env(mechanism: str, **kw) -> gym.Env:
 
 def _press(grasp: np.ndarray, depth: float, force: float) -> np.ndarray:
     """A stiff-as-seed-001-allows (1000 N/m) target ``depth`` (m) below the grasp point plus a downward push (N)."""
-    return Impedance.pack(
+    return impedance_action(
         ImpedanceCommand(
             pos=grasp - [0.0, 0.0, depth],
             quat=tool_down_quat(),

@@ -1,11 +1,9 @@
-"""Tests for policies.dtw: warped copies align back, path properties, band, medoid of a known set."""
-
-import time
+"""Tests for policies.models.dtw: warped copies align back, path properties, band, medoid of a known set."""
 
 import numpy as np
 import pytest
 
-from policies.dtw import align_to_medoid, align_to_reference, distance_matrix, medoid_index, warping_path
+from policies.models.dtw import align_to_medoid, align_to_reference, distance_matrix, medoid_index, warping_path
 
 
 def _signal(t: np.ndarray) -> np.ndarray:
@@ -98,14 +96,3 @@ def test_dtw_columns_carry_other_channels():
 def test_bad_input_raises(call):
     with pytest.raises(ValueError):
         call()
-
-
-def test_demo_sized_alignment_time():
-    rng = np.random.default_rng(1)
-    demos = [_signal(np.linspace(0, 1, n) ** 1.2) + 0.01 * rng.standard_normal((n, 3)) for n in (950, 1000, 1050)]
-    demos += [_signal(np.linspace(0, 1, n)) for n in (980, 1020)]
-    t0 = time.perf_counter()
-    aligned, k = align_to_medoid(demos)
-    elapsed = time.perf_counter() - t0
-    print(f"DTW medoid + alignment of 5 demos x ~1000 steps x 3-D: {elapsed * 1e3:.0f} ms")
-    assert aligned.shape[0] == 5 and elapsed < 5.0

@@ -8,8 +8,7 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import force_envs  # noqa: F401
-from force_envs.control.action_modes import Impedance
-from force_envs.control.command import ImpedanceCommand
+from force_envs.control.command import ImpedanceCommand, impedance_action
 from force_envs.sim.heightfield import Workpiece
 
 MODES = ("delta_pose", "variable_impedance", "impedance", "kinesthetic")
@@ -30,7 +29,7 @@ def test_make_every_mode(robot, control):
     env = gym.make("force_envs/Polish-v0", robot=robot, control=control)
     obs, info = env.reset(seed=0)
     assert env.observation_space.contains(obs)
-    assert info == {"is_success": False, "physics_diverged": False}
+    assert info == {"is_success": False, "physics_diverged": False, "ft_saturated": False, "protective_stop": False}
     obs, reward, terminated, truncated, info = env.step(env.action_space.sample())
     assert env.observation_space.contains(obs) and np.isfinite(reward)
     assert {"is_success", "physics_diverged", "progress"} <= set(info)
@@ -76,11 +75,11 @@ def test_static_push_reads_10N_and_zero_in_free_space(robot):
     env = gym.make("force_envs/Polish-v0", robot=robot, control="impedance", control_hz=125, workpiece=FLAT)
     obs, _ = env.reset(seed=0, options={"path_angle": 0.0})
     start = obs["tcp_pos"].copy()
-    hold = Impedance.pack(ImpedanceCommand(pos=start, quat=DOWN, stiffness_pos=[1000, 1000, 1000]))
+    hold = impedance_action(ImpedanceCommand(pos=start, quat=DOWN, stiffness_pos=[1000, 1000, 1000]))
     for _ in range(125):
         obs = env.step(hold)[0]
     assert np.all(np.abs(obs["wrench"]) < 0.05), obs["wrench"]
-    push = Impedance.pack(
+    push = impedance_action(
         ImpedanceCommand(pos=start, quat=DOWN, stiffness_pos=[1000, 1000, 0.0], wrench=[0, 0, -10.0, 0, 0, 0])
     )
     readings = []
@@ -195,8 +194,8 @@ def test_touching_the_path_end_does_not_complete_it():
     obs, _ = env.reset(seed=0, options={"path_angle": 0.0})
     task = env.unwrapped.task
     end, n_end = obs["path_points"][-1], obs["path_normals"][-1]
-    above = Impedance.pack(ImpedanceCommand(pos=end + 0.03 * n_end, quat=DOWN, stiffness_pos=[1500] * 3))
-    press = Impedance.pack(
+    above = impedance_action(ImpedanceCommand(pos=end + 0.03 * n_end, quat=DOWN, stiffness_pos=[1500] * 3))
+    press = impedance_action(
         ImpedanceCommand(
             pos=end + task.pad_radius * (n_end - [0, 0, 1]) - 0.004 * n_end, quat=DOWN, stiffness_pos=[1500] * 3
         )

@@ -1,13 +1,12 @@
-"""Tests for policies.gmr: GMR vs analytic Gaussian conditioning, BIC model selection, sampling, saving."""
+"""Tests for policies.models.gmr: GMR vs analytic Gaussian conditioning, BIC model selection, sampling, saving."""
 
-import time
 import warnings
 
 import numpy as np
 import pytest
 
 import policies
-from policies.gmr import GaussianMixtureModel, fit_gmm, gmr_from_weights
+from policies.models.gmr import GaussianMixtureModel, fit_gmm, gmr_from_weights
 
 RNG = np.random.default_rng(0)
 
@@ -52,7 +51,7 @@ def test_two_components_total_covariance_and_responsibilities():
     np.testing.assert_allclose(mean, [0.3 * -1 + 0.7 * 3])
     np.testing.assert_allclose(cov, [[0.25 + 0.3 * 0.7 * 4.0**2]])  # law of total variance
     # external weights (HSMM-style, seed 003 eqs. 9-11)
-    m_ext, c_ext = cond.predict(np.array([0.0]), h=np.array([1.0, 0.0]))
+    m_ext, c_ext = cond.mean_and_covariance(np.array([0.0]), h=np.array([1.0, 0.0]))
     np.testing.assert_allclose(m_ext, [-1.0])
     np.testing.assert_allclose(c_ext, [[0.25]])
     m_b, _ = gmr_from_weights(
@@ -151,27 +150,10 @@ def test_diag_covariance_type_converts_to_full():
         lambda: (
             GaussianMixtureModel.from_params(np.ones(1), np.zeros((1, 2)), np.eye(2)[None])
             .conditional([0], [1])
-            .predict(np.zeros(1), h=np.array([0.5, 0.5]))
+            .mean_and_covariance(np.zeros(1), h=np.array([0.5, 0.5]))
         ),
     ],
 )
 def test_bad_input_raises(call):
     with pytest.raises(ValueError):
         call()
-
-
-def test_single_point_conditioning_is_fast():
-    K, d = 6, 6
-    gmm = GaussianMixtureModel.from_params(
-        np.full(K, 1 / K), RNG.standard_normal((K, d)), np.stack([_random_spd(d, RNG) for _ in range(K)])
-    )
-    i, o = [0, 1, 2], [3, 4, 5]
-    x = np.zeros(3)
-    gmm.condition(x, i, o)
-    n = 2000
-    t0 = time.perf_counter()
-    for _ in range(n):
-        gmm.condition(x, i, o)
-    per_call = (time.perf_counter() - t0) / n
-    print(f"GMR single-point condition (K=6, 3->3): {per_call * 1e6:.1f} us")
-    assert per_call < 300e-6  # target < 100 us; loose bound for a shared 2-core machine

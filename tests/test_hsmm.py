@@ -1,4 +1,4 @@
-"""Tests for policies.hsmm on data drawn from known HSMMs (seed 003 eqs. 1-13)."""
+"""Tests for policies.models.hsmm on data drawn from known HSMMs (seed 003 eqs. 1-13)."""
 
 import itertools
 
@@ -8,8 +8,8 @@ from scipy.optimize import linear_sum_assignment
 from scipy.stats import multivariate_normal
 
 import policies
-from policies import quaternion
-from policies.hsmm import (
+from policies.models import quaternion
+from policies.models.hsmm import (
     BeliefRegressor,
     HiddenSemiMarkovModel,
     HSMMForwardFilter,

@@ -9,8 +9,7 @@ import pytest
 
 import force_envs  # noqa: F401
 from demos.iron_teacher import record
-from force_envs.control.action_modes import Impedance
-from force_envs.control.command import ImpedanceCommand
+from force_envs.control.command import ImpedanceCommand, impedance_action
 from force_envs.reference import DemoReference
 from force_envs.tasks.iron import (
     BOARD_TOP_Z,
@@ -30,7 +29,7 @@ def _make(**kw) -> gym.Env:
 
 
 def _command(pos, force: float = 0.0) -> np.ndarray:
-    return Impedance.pack(
+    return impedance_action(
         ImpedanceCommand(pos=pos, quat=IRON_QUAT, stiffness_pos=[2000, 2000, 300], wrench=[0, 0, -force, 0, 0, 0])
     )
 
@@ -104,7 +103,7 @@ def test_table_offset_moves_or_removes_the_board_and_stays_hidden():
 
 @pytest.mark.parametrize("bad", [0.5, -0.3, float("nan"), "low"])
 def test_bad_table_offset_raises(bad):
-    with pytest.raises(ValueError, match="table_offset"):
+    with pytest.raises((ValueError, TypeError), match="table_offset"):
         gym.make("force_envs/Iron-v0", table_offset=bad)
 
 
@@ -121,7 +120,7 @@ def test_fig7_force_tracking_in_the_three_cases():
         env.reset(seed=0)
         err, z = [], []
         for k in range(375):
-            obs, _, _, _, info = env.step(Impedance.pack(fig7_command(k / 125)))
+            obs, _, _, _, info = env.step(impedance_action(fig7_command(k / 125)))
             if k >= 125:
                 err.append(info["contact_force_true"] + eq10_force(k / 125))
                 z.append(obs["tcp_pos"][2])

@@ -5,7 +5,7 @@ import pytest
 from scipy.linalg import expm
 
 from force_envs.control.normal_estimator import SurfaceNormalEstimator, contact_point_velocity, expm_skew, skew
-from policies.serialization import load, save
+from policies.models.serialization import load, save
 
 DT = 0.002  # s, a 500 Hz control loop as in seed 002
 

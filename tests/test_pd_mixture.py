@@ -1,12 +1,10 @@
-"""Tests for policies.pd_mixture (seed 001): stiffness from variability, eq. 4 range, eq. 7, reproduction."""
-
-import time
+"""Tests for policies.models.pd_mixture (seed 001): stiffness from variability, eq. 4 range, eq. 7, reproduction."""
 
 import numpy as np
 import pytest
 
 import policies
-from policies.pd_mixture import PDMixture, force_envelope, time_weights
+from policies.models.pd_mixture import PDMixture, force_envelope, time_weights
 
 DT = 0.01
 K_RANGE = (50.0, 2000.0)
@@ -157,23 +155,3 @@ def test_bad_input_raises(kwargs):
     args = {"positions": [np.random.default_rng(0).standard_normal((50, 3))], "dt": DT}
     with pytest.raises(ValueError):
         PDMixture.fit(**(args | kwargs))
-
-
-def test_demo_sized_fit_and_step_time():
-    rng = np.random.default_rng(1)
-    positions, forces = [], []
-    for m in range(5):
-        u = np.linspace(0, 1, 1000 + 10 * m)
-        positions.append(_base(u) + 1e-3 * rng.standard_normal((len(u), 3)))
-        forces.append(np.stack([0 * u, 0 * u, -10 * np.sin(np.pi * u)], axis=1) + rng.standard_normal((len(u), 3)))
-    t0 = time.perf_counter()
-    model = PDMixture.fit(positions, 0.002, forces=forces, n_states=15)
-    fit_time = time.perf_counter() - t0
-    n = 2000
-    t0 = time.perf_counter()
-    for _ in range(n):
-        model.step(0.002)
-    per_step = (time.perf_counter() - t0) / n
-    print(f"PD mixture fit (5 demos x ~1000 steps, K=15, with force): {fit_time * 1e3:.0f} ms")
-    print(f"PD mixture step (with force): {per_step * 1e6:.1f} us")
-    assert fit_time < 5.0 and per_step < 300e-6  # target < 100 us per step; loose bound for a shared machine

@@ -97,8 +97,7 @@ def test_reset_options_set_the_errors():
 
 def test_tilted_peg_jams_and_an_aligned_one_goes_in():
     """The fit is tight: pushed straight down, an aligned peg enters, a 20 degree misaligned one jams at the mouth."""
-    from force_envs.control.action_modes import Impedance
-    from force_envs.control.command import ImpedanceCommand
+    from force_envs.control.command import ImpedanceCommand, impedance_action
 
     depths = {}
     for tilt in (0.0, 20.0):
@@ -108,7 +107,7 @@ def test_tilted_peg_jams_and_an_aligned_one_goes_in():
             pos=obs["tcp_pos"], quat=obs["tcp_quat"], stiffness_pos=[2000, 2000, 0], wrench=[0, 0, -8, 0, 0, 0]
         )
         for _ in range(int(2 * RATE_HZ)):
-            _, _, terminated, _, info = env.step(Impedance.pack(hold))
+            _, _, terminated, _, info = env.step(impedance_action(hold))
             if terminated:
                 break
         depths[tilt] = info["insertion_depth"]

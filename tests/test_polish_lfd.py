@@ -10,7 +10,8 @@ import force_envs  # noqa: F401
 import policies
 from demos.polish_teacher import record_polish_demos
 from demos.recorder import write_dataset
-from policies.polish import demos_from_episodes, fit_polish_policy
+from policies.tasks.polish.data import demos_from_episodes
+from policies.tasks.polish.fit import fit_polish_policy
 
 HELD_OUT = 50.0  # between the demonstrated paths at 40 and 60 degrees
 
@@ -20,7 +21,7 @@ def fitted(tmp_path_factory):
     root = tmp_path_factory.mktemp("datasets")
     run, env, _ = record_polish_demos("floating", list(np.arange(18) * 20.0), 2, seed=11)
     ds = write_dataset(env, run, "force_envs/polish/lfd-test-v0", root, description="test")
-    return fit_polish_policy(demos_from_episodes(ds.iterate_episodes()))
+    return fit_polish_policy(demos_from_episodes(ds.iterate_episodes()))[0]
 
 
 def _rollout(policy, seed: int = 0) -> tuple[dict, list]:

@@ -1,4 +1,4 @@
-"""Seed 000 polishing pipeline (policies.polish): GMR per path, GP surface map, planner, eq. 9 controller."""
+"""Seed 000 polishing pipeline (policies.tasks.polish): GMR per path, GP surface map, planner, eq. 9 controller."""
 
 from __future__ import annotations
 
@@ -8,19 +8,12 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from policies import load, quaternion, save
-from policies.polish import (
-    APPROACH,
-    CONTACT,
-    PathDemo,
-    PathGeometry,
-    PolishPolicy,
-    demos_from_episodes,
-    fit_path_model,
-    fit_polish_policy,
-    group_by_path,
-    sensed_normal_force,
-)
+from policies import load, save
+from policies.models import quaternion
+from policies.tasks.polish.data import PathDemo, SurfacePath, demos_from_episodes, group_by_path, sensed_normal_force
+from policies.tasks.polish.fit import fit_polish_policy
+from policies.tasks.polish.path_model import fit_path_model
+from policies.tasks.polish.policy import APPROACH, CONTACT, PolishPolicy
 
 CENTER = np.array([0.44, 0.0])
 R0, R1 = 0.015, 0.17
@@ -79,7 +72,7 @@ def train_angles() -> list[float]:
 def fitted(train_angles):
     rng = np.random.default_rng(0)
     demos = [synthetic_demo(a, rng) for a in train_angles for _ in range(3)]
-    return fit_polish_policy(demos, return_fit=True, max_gp_points=300, **FAST)
+    return fit_polish_policy(demos, max_gp_points=300, **FAST)
 
 
 def test_gmr_of_one_path_follows_the_known_profile():
@@ -108,7 +101,7 @@ def test_gp_map_predicts_the_force_on_an_unseen_path(fitted):
         truth = force_law(pts[:, :2])
         assert np.sqrt(np.mean((plan.force - truth) ** 2)) < 0.15, angle
         assert np.all(np.abs(plan.speed - 0.03) < 0.01)
-        assert np.all(plan.sigma >= policy.params["sigma_min"])
+        assert np.all(plan.sigma >= policy.params.sigma_min)
 
 
 def test_constant_force_baseline_uses_the_demonstrated_means(fitted):
@@ -218,9 +211,9 @@ def test_demos_from_episodes_keeps_the_in_contact_stroke_and_ignores_privileged_
     (out,) = demos_from_episodes([SimpleNamespace(observations=obs)], trim_stationary=0.0)
     assert T - 5 <= len(out.t) <= T
     # F_n is the normal component of the sensed force: the tool points down, so F_n = f * n_z on the dome.
-    geom = PathGeometry(demo.path_points, demo.path_normals)
+    surface = SurfacePath(demo.path_points, demo.path_normals)
     first = int(np.flatnonzero(force > 1.0)[0])
-    expected = force[first : first + len(out.t)] * geom.normal(geom.project(out.pos))[:, 2]
+    expected = force[first : first + len(out.t)] * surface.normal_at(surface.project_many(out.pos))[:, 2]
     np.testing.assert_allclose(out.force, expected, rtol=1e-9)
     np.testing.assert_allclose(out.pos, pos[first : first + len(out.t)])
     (trimmed,) = demos_from_episodes([SimpleNamespace(observations=obs)])
@@ -247,8 +240,8 @@ def test_controller_on_a_spring_surface_tracks_the_force_and_the_path():
     quat = np.array([0.0, 1.0, 0.0, 0.0])
     for k in range(800):
         s_near = state.s if state is not None else 0.0
-        geom_n = policy.plan(pts, normals).geometry.normal(s_near)
-        geom_p = policy.plan(pts, normals).geometry.point(s_near)
+        geom_n = policy.plan(pts, normals).path.normal_at(s_near)
+        geom_p = policy.plan(pts, normals).path.point_at(s_near)
         depth = max(0.0, float(np.dot(geom_p - tcp, geom_n)))
         f = k_surface * depth
         world_force = f * geom_n  # external force on the tool, world frame
@@ -273,7 +266,7 @@ def test_controller_on_a_spring_surface_tracks_the_force_and_the_path():
     assert 0 < first < 150
     settled = forces[first + 60 :]
     assert np.all(np.abs(settled - f_d) < 0.3)
-    length = policy.plan(pts, normals).geometry.length
+    length = policy.plan(pts, normals).path.length
     assert ss[-1] == pytest.approx(length)  # stopped at the path end
     moving = (ss > 0.01) & (ss < length - 0.01)
     assert np.median(np.diff(ss)[moving[1:]]) == pytest.approx(v * dt, rel=1e-6)

@@ -1,8 +1,8 @@
-"""policies.quaternion against closed forms and scipy."""
+"""policies.models.quaternion against closed forms and scipy."""
 
 import numpy as np
 
-from policies import quaternion
+from policies.models import quaternion
 
 
 def test_frame_quaternions_round_trip():

@@ -1,33 +1,28 @@
-"""The command-line scripts run end to end on a small task (smoke tests; the figures are the scripts' job)."""
+"""The command-line verbs run end to end on small tasks (smoke tests of the plumbing; the figures are theirs)."""
 
 from __future__ import annotations
 
 import json
 
-from scripts import bench, record_demos
+import numpy as np
+import pytest
+
+from scripts import bench, cli, evaluate, fit, record_demos, reproduce
 
 
-def test_record_demos_writes_a_dataset_and_figures(tmp_path):
+def test_record_demos_writes_a_dataset_and_refuses_to_overwrite_it(tmp_path):
     out = tmp_path / "figures.json"
-    figures = record_demos.main(
-        [
-            "--task",
-            "door_lever_handle",
-            "--robot",
-            "floating",
-            "--episodes",
-            "2",
-            "--out",
-            str(tmp_path),
-            "--json",
-            str(out),
-        ]
-    )
-    assert figures["episodes"] == 2 and 0.0 <= figures["teacher_success"] <= 1.0
+    args = ["--task", "door_lever_handle", "--robot", "floating", "--episodes", "2", "--out", str(tmp_path),
+            "--quiet", "--json", str(out)]
+    figures = record_demos.main(args)
+    assert figures["episodes"] == 2 and figures["teacher_success"] == 1.0  # the lever teacher: 100 % (README)
+    assert figures["control_hz"] == pytest.approx(100.0)
     assert json.loads(out.read_text())["dataset_id"] == "force_envs/door_lever_handle/teacher-v0"
+    with pytest.raises(SystemExit, match="overwrite"):
+        record_demos.main(args)
 
 
-def test_bench_reports_teacher_and_20hz_replay_rows():
+def test_bench_rows_are_consistent():
     rows = bench.main(["--task", "door_lever_handle", "--episodes", "1"])["rows"]
     assert [(r["robot"], r["workload"]) for r in rows] == [
         ("jaco", "teacher"),
@@ -35,4 +30,57 @@ def test_bench_reports_teacher_and_20hz_replay_rows():
         ("floating", "teacher"),
         ("floating", "replay"),
     ]
-    assert all(r["sim_s_per_wall_s"] > 0 and r["ratio_env_to_raw"] >= 1.0 for r in rows)
+    for r in rows:  # the three figures come from one timing: simulated s / env s / mj_step s
+        assert r["sim_s_per_wall_s"] == pytest.approx(r["env_steps_per_s"] / r["control_hz"])
+        assert r["ratio_env_to_raw"] == pytest.approx(r["raw_sim_s_per_wall_s"] / r["sim_s_per_wall_s"])
+
+
+@pytest.fixture(scope="module")
+def polish_quick(tmp_path_factory):
+    """The quick polish_fig12 run: records 4 paths x 2 demos (floating), fits, evaluates 2 held-out paths."""
+    root = tmp_path_factory.mktemp("repro")
+    out = root / "r.json"
+    result = reproduce.main(["polish_fig12", "--quick", "--robot", "floating", "--data", str(root / "data"),
+                             "--plots", str(root / "plots"), "--quiet", "--json", str(out)])
+    return root, result, json.loads(out.read_text())
+
+
+def test_reproduce_writes_the_result_contract(polish_quick):
+    _, result, written = polish_quick
+    assert set(written) == {"experiment", "seed_paper", "source", "quick", "wall_s", "plots", "rows"}
+    assert (written["experiment"], written["seed_paper"], written["quick"]) == ("polish_fig12", "000", True)
+    assert [r["label"] for r in written["rows"]] == ["lfd", "constant_force", "teacher"]
+    lfd = written["rows"][0]
+    assert set(lfd) == {"label", "variant", "episodes", "ours", "paper"}
+    assert lfd["paper"] == {"in_3sigma_fraction": 0.903, "force_rmse_n": 1.58}
+    assert set(lfd["ours"]) == {"in_3sigma_fraction", "force_in_band_fraction", "force_rmse_n", "success_rate"}
+    assert all(0.0 <= r["ours"]["force_in_band_fraction"] <= 1.0 and r["ours"]["force_rmse_n"] > 0
+               for r in written["rows"])
+    assert len(written["plots"]) == 3
+
+
+def test_fit_then_evaluate_any_registered_task_through_the_cli(polish_quick, tmp_path):
+    root, _, _ = polish_quick
+    data = next((root / "data").iterdir())  # the cached quick recording
+    fitted = fit.main(["--task", "polish", "--data", str(data), "--out", str(tmp_path / "p")])
+    assert fitted["policy_file"].endswith("p.npz")
+    with pytest.raises(SystemExit, match="exists"):
+        fit.main(["--task", "polish", "--data", str(data), "--out", str(tmp_path / "p")])
+    out = tmp_path / "e.json"
+    result = evaluate.main(["--task", "polish", "--policy", str(tmp_path / "p"), "--episodes", "1", "--robot",
+                            "floating", "--no-teacher", "--quiet", "--json", str(out)])
+    written = json.loads(out.read_text())
+    assert {"task", "policy", "episodes", "seed", "success_rate", "metrics", "per_episode"} <= set(written)
+    assert (written["task"], written["policy"], written["episodes"]) == ("polish", "lfd", 1)
+    assert written["metrics"]["progress"] == pytest.approx(result["per_episode"][0]["progress"])
+    assert np.isfinite(written["metrics"]["force_rmse"])
+
+
+def test_cli_names_the_registered_tasks_for_a_task_without_policies(capsys):
+    with pytest.raises(SystemExit):
+        fit.main(["--task", "not_a_task", "--data", "x"])
+    assert "tasks with registered policies: " in capsys.readouterr().err
+    with pytest.raises(SystemExit, match="unknown verb"):
+        cli.main(["frobnicate"])
+    with pytest.raises(SystemExit, match="unknown experiment"):
+        reproduce.main(["no_such_experiment"])

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from policies.segmentation import (
+from policies.models.segmentation import (
     Demo,
     Label,
     Segment,

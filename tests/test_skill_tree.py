@@ -4,9 +4,9 @@ GMM/GMR + DMP per skill, on synthetic key-points and skills with known answers."
 import numpy as np
 import pytest
 
-from policies.segmentation import Label, Skill
-from policies.serialization import load, save
-from policies.skill_tree import (
+from policies.models.segmentation import Label, Skill
+from policies.models.serialization import load, save
+from policies.models.skill_tree import (
     ROOT,
     ExplorationPath,
     RelationTree,

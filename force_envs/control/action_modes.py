@@ -13,8 +13,9 @@ mode                   dim     action
                                (Martin-Martin et al. 2019).
 ``impedance``          24      SI units, absolute: target position (3, m), target quaternion (4), translational
                                stiffness (3, N/m), stiffness-frame quaternion (4), rotational stiffness (3,
-                               N m/rad), damping ratio (1), feed-forward wrench (6, N and N m, world axes). The
-                               target is rate-limited to max_speed / max_angular_speed.
+                               N m/rad), damping ratio (1, in [min_damping_ratio = 0.3, 2]: below 0.2 the
+                               servos diverge at high stiffness), feed-forward wrench (6, N and N m, world
+                               axes). The target is rate-limited to max_speed / max_angular_speed.
 ``kinesthetic``        6       hand wrench (N, N m; world axes) a person applies at the flange of the
                                gravity-compensated, zero-stiffness, damped arm.
 =====================  ======  ===================================================================================
@@ -51,6 +52,9 @@ class ModeLimits:
     max_stiffness_rot: float = 300.0
     max_force: float = 60.0
     max_torque: float = 6.0
+    #: Impedance mode's lowest damping ratio. Random impedance actions at 20 Hz (600 steps, stiffness at its
+    #: maximum) diverged 32 times on the floating robot at 0 and 4 times on the Jaco at 0, once at 0.1, never at 0.2.
+    min_damping_ratio: float = 0.3
     workspace_low: tuple[float, float, float] = (0.05, -0.45, 0.0)
     workspace_high: tuple[float, float, float] = (0.75, 0.45, 0.6)
 
@@ -166,17 +170,10 @@ class Impedance(ActionMode):
         lim = self.limits
         kp, kr = lim.max_stiffness_pos, lim.max_stiffness_rot
         f, t = lim.max_force, lim.max_torque
-        low = np.r_[self._low, -np.ones(4), np.zeros(3), -np.ones(4), np.zeros(3), 0.0, [-f] * 3, [-t] * 3]
+        zeta = lim.min_damping_ratio
+        low = np.r_[self._low, -np.ones(4), np.zeros(3), -np.ones(4), np.zeros(3), zeta, [-f] * 3, [-t] * 3]
         high = np.r_[self._high, np.ones(4), [kp] * 3, np.ones(4), [kr] * 3, 2.0, [f] * 3, [t] * 3]
         return spaces.Box(low.astype(np.float32), high.astype(np.float32), dtype=np.float32)
-
-    @staticmethod
-    def pack(command: ImpedanceCommand) -> np.ndarray:
-        """The action (24,) that requests ``command``."""
-        c = command
-        return np.concatenate(
-            [c.pos, c.quat, c.stiffness_pos, c.stiffness_frame, c.stiffness_rot, [c.damping_ratio], c.wrench]
-        ).astype(np.float32)
 
     def command(self, action, tcp_pos, tcp_quat):
         lim = self.limits

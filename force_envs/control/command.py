@@ -84,6 +84,18 @@ class ImpedanceCommand:
         return cmd
 
 
+def impedance_action(command: ImpedanceCommand) -> np.ndarray:
+    """The ``impedance`` action mode's action (24,) float32 that requests ``command``.
+
+    Layout: ``[pos (3), quat (4), stiffness_pos (3), stiffness_frame (4), stiffness_rot (3), damping_ratio (1),
+    wrench (6)]`` in the units of :class:`ImpedanceCommand`.
+    """
+    c = command
+    return np.concatenate(
+        [c.pos, c.quat, c.stiffness_pos, c.stiffness_frame, c.stiffness_rot, [c.damping_ratio], c.wrench]
+    ).astype(np.float32)
+
+
 def _unit(q: np.ndarray, name: str) -> np.ndarray:
     n = float(np.sqrt(q @ q))
     if not n > 1e-9:

@@ -30,3 +30,28 @@ class Polyline:
         dist2 = (diff * diff).sum(axis=1)
         i = int(dist2.argmin())
         return float(self.cumulative[i] + t[i] * self._seg_len[i]), float(np.sqrt(dist2[i]))
+
+    def project_many(self, points: np.ndarray) -> np.ndarray:
+        """Arc lengths (m) of the path points closest to each of ``points`` (n, d): :meth:`project`, batched."""
+        p = np.asarray(points, dtype=float)
+        rel = p[:, None, :] - self.vertices[None, :-1]
+        t = (np.einsum("nkj,kj->nk", rel, self._seg) * self._inv_len2).clip(0.0, 1.0)
+        diff = rel - t[..., None] * self._seg[None]
+        k = np.einsum("nkj,nkj->nk", diff, diff).argmin(axis=1)
+        return self.cumulative[k] + t[np.arange(len(p)), k] * self._seg_len[k]
+
+    def locate(self, s: np.ndarray | float) -> tuple[np.ndarray, np.ndarray]:
+        """(segment index, fraction in [0, 1] along it) of arc length ``s`` (m), clamped to the path."""
+        s = np.clip(np.asarray(s, dtype=float), 0.0, self.length)
+        i = np.clip(np.searchsorted(self.cumulative, s, side="right") - 1, 0, len(self._seg_len) - 1)
+        return i, (s - self.cumulative[i]) / self._seg_len[i]
+
+    def point_at(self, s: np.ndarray | float) -> np.ndarray:
+        """The path point (..., d) at arc length ``s`` (m)."""
+        i, u = self.locate(s)
+        return self.vertices[i] + np.asarray(u)[..., None] * self._seg[i]
+
+    def tangent_at(self, s: np.ndarray | float) -> np.ndarray:
+        """The unit direction (..., d) of the segment at arc length ``s`` (m)."""
+        i, _ = self.locate(s)
+        return self._seg[i] / self._seg_len[i][..., None]

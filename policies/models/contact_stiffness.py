@@ -34,7 +34,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from policies.serialization import register
+from policies.models.serialization import register
 
 _LOG_SQRT_2PI = 0.5 * float(np.log(2.0 * np.pi))
 _PRIOR_CLIP = 1e-6  # keeps phi in (0, 1) so that neither component can vanish

@@ -41,11 +41,11 @@ from typing import NamedTuple
 
 import numpy as np
 
-from policies.quaternion import conjugate as quat_conj
-from policies.quaternion import exp as quat_exp
-from policies.quaternion import log as quat_log
-from policies.quaternion import multiply as quat_mul
-from policies.serialization import register
+from policies.models.quaternion import conjugate as quat_conj
+from policies.models.quaternion import exp as quat_exp
+from policies.models.quaternion import log as quat_log
+from policies.models.quaternion import multiply as quat_mul
+from policies.models.serialization import register
 
 
 class CartesianState(NamedTuple):

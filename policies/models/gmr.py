@@ -32,7 +32,7 @@ from scipy.linalg import cho_factor, cho_solve, solve_triangular
 from scipy.special import logsumexp
 from sklearn.mixture import GaussianMixture
 
-from policies.serialization import register
+from policies.models.serialization import register
 
 _COVARIANCE_TYPES = ("full", "tied", "diag", "spherical")
 _LOG_2PI = float(np.log(2.0 * np.pi))
@@ -116,12 +116,8 @@ class GaussianConditional:
         S_ii, S_oi, S_oo = S[:, i][:, :, i], S[:, o][:, :, i], S[:, o][:, :, o]
         K, d_in = len(model.weights), len(i)
         gain = np.empty((K, len(o), d_in))
-        chol_inv = np.empty((K, d_in, d_in))
-        logdet = np.empty(K)
+        chol_inv, logdet = whitening(S_ii)
         for k in range(K):
-            L = np.linalg.cholesky(S_ii[k])
-            chol_inv[k] = solve_triangular(L, np.eye(d_in), lower=True)
-            logdet[k] = 2.0 * np.sum(np.log(np.diag(L)))
             gain[k] = cho_solve(cho_factor(S_ii[k], lower=True), S_oi[k].T).T
         cond = S_oo - gain @ np.swapaxes(S_oi, 1, 2)
         cond = 0.5 * (cond + np.swapaxes(cond, 1, 2))
@@ -184,7 +180,7 @@ class GaussianConditional:
         m = self._component_means(self._diff(x2))
         return m[0] if single else m
 
-    def predict(self, x_in: np.ndarray, h: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    def mean_and_covariance(self, x_in: np.ndarray, h: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         """GMR mean (eq. 7) and total covariance of ``p(xi^o | xi^i)``.
 
         Args:
@@ -279,8 +275,8 @@ class GaussianMixtureModel:
         cond = self._conditionals.get((tuple(in_idx), tuple(out_idx)))
         if cond is None:
             key = (
-                _check_idx(in_idx, self.n_features, "in_idx"),
-                _check_idx(out_idx, self.n_features, "out_idx"),
+                check_indices(in_idx, self.n_features, "in_idx"),
+                check_indices(out_idx, self.n_features, "out_idx"),
             )
             if set(key[0]) & set(key[1]):
                 raise ValueError(f"in_idx {key[0]} and out_idx {key[1]} overlap")
@@ -295,7 +291,7 @@ class GaussianMixtureModel:
         ``x_in (d_in,)`` gives ``(d_out,), (d_out, d_out)``; ``x_in (n, d_in)`` gives ``(n, d_out)``,
         ``(n, d_out, d_out)``.
         """
-        return self.conditional(in_idx, out_idx).predict(x_in)
+        return self.conditional(in_idx, out_idx).mean_and_covariance(x_in)
 
     def sample_conditional(
         self,
@@ -343,22 +339,25 @@ class GaussianMixtureModel:
         return cls(arrays["weights"], arrays["means"], arrays["covariances"], str(arrays["covariance_type"]))
 
 
+def whitening(covariances: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(L^-1 (K, d, d), log det Sigma (K,))`` of SPD ``covariances (K, d, d)`` with ``Sigma_k = L_k L_k^T``:
+    ``|L^-1 (x - mu)|^2`` is the Mahalanobis term of a Gaussian log-density (GMR eq. 6, HSMM eq. 5)."""
+    L = np.linalg.cholesky(covariances)
+    eye = np.eye(covariances.shape[-1])
+    chol_inv = np.stack([solve_triangular(Lk, eye, lower=True) for Lk in L])
+    return chol_inv, 2.0 * np.log(np.diagonal(L, axis1=1, axis2=2)).sum(axis=1)
+
+
 def _log_density(model: GaussianMixtureModel, X: np.ndarray) -> np.ndarray:
-    logp = np.empty((len(X), model.n_components))
-    d = model.n_features
-    for k in range(model.n_components):
-        L = np.linalg.cholesky(model.covariances[k])
-        z = solve_triangular(L, (X - model.means[k]).T, lower=True)
-        logp[:, k] = (
-            np.log(model.weights[k])
-            - 0.5 * (d * _LOG_2PI + np.sum(z * z, axis=0))
-            - np.sum(np.log(np.diag(L)))
-        )
+    chol_inv, logdet = whitening(model.covariances)
+    z = np.einsum("kij,nkj->nki", chol_inv, X[:, None, :] - model.means[None])
+    logp = np.log(model.weights) - 0.5 * (model.n_features * _LOG_2PI + np.sum(z * z, axis=2) + logdet)
     return logsumexp(logp, axis=1)
 
 
-def _check_idx(idx: Iterable[int], d: int, name: str) -> tuple[int, ...]:
-    t = tuple(int(i) for i in idx)
+def check_indices(idx: Iterable[int], d: int, name: str) -> tuple[int, ...]:
+    """``idx`` as a tuple of distinct column indices in ``[0, d)`` (``ValueError`` naming ``name`` otherwise)."""
+    t = tuple(int(i) for i in np.asarray(list(idx), dtype=int).reshape(-1))
     if len(set(t)) != len(t) or any(i < 0 or i >= d for i in t):
         raise ValueError(f"{name} must be distinct column indices in [0, {d}), got {t}")
     return t

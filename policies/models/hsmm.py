@@ -14,7 +14,7 @@ are the caller's; time is counted in control ticks (durations in ticks, ``dt`` i
 
 Public API: :class:`HiddenSemiMarkovModel` (parameters, ``score``, ``sample``, save/load), :func:`fit_hsmm`
 (EM), :class:`HSMMForwardFilter` (``reset`` / ``step(x_pose) -> h``), :class:`BeliefRegressor` (eqs. 9-11, on
-top of :mod:`policies.gmr`) and :func:`integrate_pose` (eqs. 12-13). A control tick is
+top of :mod:`policies.models.gmr`) and :func:`integrate_pose` (eqs. 12-13). A control tick is
 ``h = filt.step(pose); twist, force = reg.regress(pose, h); x, q = integrate_pose(...)``.
 
 Choices where the paper is ambiguous or wrong:
@@ -61,12 +61,11 @@ from dataclasses import dataclass
 from functools import cached_property
 
 import numpy as np
-from scipy.linalg import solve_triangular
 from sklearn.cluster import KMeans
 
-from policies import quaternion
-from policies.gmr import GaussianConditional, GaussianMixtureModel
-from policies.serialization import register
+from policies.models import quaternion
+from policies.models.gmr import GaussianConditional, GaussianMixtureModel, check_indices, whitening
+from policies.models.serialization import register
 
 TOPOLOGIES = ("left-to-right", "full")
 INITS = ("time", "kmeans")
@@ -89,14 +88,9 @@ class _GaussianLogDensity:
     """
 
     def __init__(self, means: np.ndarray, covariances: np.ndarray) -> None:
-        n, m = means.shape
+        m = means.shape[1]
         self.means = means
-        self.chol_inv = np.empty((n, m, m))
-        logdet = np.empty(n)
-        for i in range(n):
-            L = np.linalg.cholesky(covariances[i])
-            self.chol_inv[i] = solve_triangular(L, np.eye(m), lower=True)
-            logdet[i] = 2.0 * np.sum(np.log(np.diag(L)))
+        self.chol_inv, logdet = whitening(covariances)
         self.log_norm = -0.5 * (m * _LOG_2PI + logdet)
 
     def batch(self, Z: np.ndarray) -> np.ndarray:
@@ -138,13 +132,6 @@ def _end_probabilities(pmf: np.ndarray) -> np.ndarray:
 # ------------------------------------------------------------------------------------------------------------
 # The model
 # ------------------------------------------------------------------------------------------------------------
-
-
-def _index_tuple(idx: Sequence[int], d: int, name: str) -> tuple[int, ...]:
-    t = tuple(int(i) for i in np.asarray(idx, dtype=int).reshape(-1))
-    if len(set(t)) != len(t) or any(i < 0 or i >= d for i in t):
-        raise ValueError(f"{name} must be distinct column indices in [0, {d}), got {t}")
-    return t
 
 
 @register("hsmm")
@@ -210,9 +197,9 @@ class HiddenSemiMarkovModel:
             np.linalg.cholesky(S)
         except np.linalg.LinAlgError as exc:
             raise ValueError("covariances must be positive definite") from exc
-        self.pose_idx = _index_tuple(pose_idx, d, "pose_idx")
-        self.twist_idx = _index_tuple(twist_idx, d, "twist_idx")
-        self.force_idx = _index_tuple(force_idx, d, "force_idx")
+        self.pose_idx = check_indices(pose_idx, d, "pose_idx")
+        self.twist_idx = check_indices(twist_idx, d, "twist_idx")
+        self.force_idx = check_indices(force_idx, d, "force_idx")
         if not self.pose_idx:
             raise ValueError("pose_idx must not be empty")
         groups = (self.pose_idx, self.twist_idx, self.force_idx)
@@ -708,7 +695,7 @@ class BeliefRegressor:
 
     ``[twist*, force*] = sum_i h_i [mu_i^o + Sigma_i^op (Sigma_i^pp)^-1 (pose - mu_i^p)]``, ``o`` the output
     and ``p`` the pose columns: conditioned on the joint pose (see the module docstring). The per-state gains
-    are cached by :meth:`policies.gmr.GaussianMixtureModel.conditional`.
+    are cached by :meth:`policies.models.gmr.GaussianMixtureModel.conditional`.
     """
 
     def __init__(self, model: HiddenSemiMarkovModel) -> None:

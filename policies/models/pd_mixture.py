@@ -63,7 +63,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from policies.serialization import nest, register, unnest
+from policies.models.serialization import nest, register, unnest
 
 
 class PDMixtureCommand(NamedTuple):

@@ -4,7 +4,7 @@ Pipeline (:func:`segment_demos`), each step after seed 004 sec. III.B-C:
 
 1. Pre-processing: the wrench is low-pass filtered by a 1st-order Butterworth filter (1 Hz cut-off,
    :func:`lowpass`), and periods without motion are removed (:func:`active_samples`).
-2. Every demo is aligned by DTW onto the time base of the medoid demo (:func:`policies.dtw.align_to_medoid`),
+2. Every demo is aligned by DTW onto the time base of the medoid demo (:func:`policies.models.dtw.align_to_medoid`),
    and force and torque are averaged over the demos.
 3. Algorithm 1 (:func:`contact_segments`) finds the in-contact (IC) intervals of the averaged force and
    torque norms, with separate thresholds ``delta_f`` (N) and ``delta_t`` (N m).
@@ -44,7 +44,7 @@ Choices where seed 004 is ambiguous or wrong:
   so that contacts and gripper events line up across demos; the paper does not say which channels it uses.
   Alignment is O(N^2) in memory: decimate long, fast-sampled demos beforehand.
 
-Conventions: positions in m, unit quaternions w-first (as in :mod:`policies.dmp`), wrench ``[f, t]`` in N and
+Conventions: positions in m, unit quaternions w-first (as in :mod:`policies.models.dmp`), wrench ``[f, t]`` in N and
 N m as measured by the wrist sensor (only its norms matter here), all on the same base frame; indices are
 samples of the medoid's (idle-removed) time base unless stated otherwise.
 """
@@ -57,10 +57,10 @@ from enum import Enum
 
 import numpy as np
 from scipy.ndimage import label as label_runs
-from scipy.signal import butter, sosfiltfilt
 from scipy.spatial.transform import Rotation
 
-from policies.dtw import align_to_medoid, warping_path
+from policies.models.dtw import align_to_medoid, warping_path
+from policies.models.filters import lowpass
 
 GRIPPER_OPEN, GRIPPER_CLOSED = 1.0, -1.0
 _N_FEATURES = 6  # DTW features leading each preprocessed row, see _preprocess
@@ -123,7 +123,7 @@ class SegmentationParams:
         cutoff_hz: low-pass cut-off ``f_co``, Hz (seed 004: 1 Hz).
         idle_speed: m/s; idle_angular_speed: rad/s; idle_duration: s (see the module docstring).
         position_scale: m; positions are divided by it for the DTW cost.
-        dtw_window: Sakoe-Chiba band in samples (None: no band), see :func:`policies.dtw.warping_path`.
+        dtw_window: Sakoe-Chiba band in samples (None: no band), see :func:`policies.models.dtw.warping_path`.
     """
 
     force_threshold: float
@@ -227,14 +227,6 @@ class Segmentation:
             contact=None if skill.contact is None else skill.contact - skill.start,
             rate_hz=self.rate_hz,
         )
-
-
-def lowpass(signal: np.ndarray, rate_hz: float, cutoff_hz: float = 1.0) -> np.ndarray:
-    """Zero-phase 1st-order Butterworth low-pass along axis 0 (seed 004 III.B.a); (N, ...) -> (N, ...)."""
-    if not 0 < cutoff_hz < rate_hz / 2:
-        raise ValueError(f"cutoff_hz must be in (0, rate_hz / 2), got {cutoff_hz} at {rate_hz} Hz")
-    sos = butter(1, cutoff_hz, fs=rate_hz, output="sos")
-    return sosfiltfilt(sos, np.asarray(signal, dtype=float), axis=0)
 
 
 def active_samples(
@@ -405,7 +397,7 @@ def _preprocess(
 def _first_matches(reference: np.ndarray, rows: np.ndarray, window: int | None) -> np.ndarray:
     """(M,) for each reference sample, the first of ``rows`` that DTW matches to it.
 
-    A thin adapter: :func:`policies.dtw.align_to_medoid` returns the averaged samples but not the warping
+    A thin adapter: :func:`policies.models.dtw.align_to_medoid` returns the averaged samples but not the warping
     paths, so the path is recomputed here (one more DTW per demo)."""
     path, _ = warping_path(reference[:, :_N_FEATURES], rows[:, :_N_FEATURES], window)
     firsts = np.unique(path[:, 0], return_index=True)[1]  # the path is sorted by reference index

@@ -1,6 +1,6 @@
 """Skill relations, haptic exploration paths and per-skill motion encoding (seed 004 sec. IV).
 
-From the skills identified by :mod:`policies.segmentation` (``I`` aligned demos each):
+From the skills identified by :mod:`policies.models.segmentation` (``I`` aligned demos each):
 
 1. Relation learning (sec. IV.A): the dimension-wise relation distance of two skills is the variance over
    demos of the difference of their key-points (eq. 1), of a skill to the origin the variance of its own
@@ -14,8 +14,8 @@ From the skills identified by :mod:`policies.segmentation` (``I`` aligned demos 
    the HE motion (:func:`exploration_motion`) is the approach path AP followed by the extended exploration
    path EEP through the key-point mean.
 3. Motion encoding (sec. IV.B.b, eqs. 5-6, :func:`gmr_trajectory`): a GMM over ``[t, position, quaternion]``
-   of all demos (:func:`policies.gmr.fit_gmm`, EM with the number of components chosen by BIC), GMR
-   conditioned on time, quaternions re-normalised; then a Cartesian DMP (:class:`policies.dmp.CartesianDMP`)
+   of all demos (:func:`policies.models.gmr.fit_gmm`, EM with the number of components chosen by BIC), GMR
+   conditioned on time, quaternions re-normalised; then a Cartesian DMP (:class:`policies.models.dmp.CartesianDMP`)
    fitted to that single generalised trajectory.
 
 :func:`fit_skill_tree` runs all three; :class:`SkillTree` is the fitted result, with the execution-time goal
@@ -45,7 +45,7 @@ Choices where seed 004 is ambiguous or wrong:
   ``approach_radius`` of the exploration start point, else the index of the closest approach. The EEP is
   sampled at ``exploration_speed``; the paper gives no sampling.
 * The HE key-point is the position at the first in-contact sample (see
-  :attr:`policies.segmentation.Skill.keypoints`).
+  :attr:`policies.models.segmentation.Skill.keypoints`).
 
 Conventions: positions in m, unit quaternions w-first, forces in N (exerted on the tool), base frame; time in
 s on the aligned demos' time base.
@@ -59,10 +59,10 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from policies.dmp import CartesianDMP
-from policies.gmr import fit_gmm
-from policies.segmentation import Label, Skill
-from policies.serialization import nest, register, unnest
+from policies.models.dmp import CartesianDMP
+from policies.models.gmr import fit_gmm
+from policies.models.segmentation import Label, Skill
+from policies.models.serialization import nest, register, unnest
 
 ROOT = -1
 
@@ -261,7 +261,7 @@ def gmr_trajectory(
     Args:
         position: (I, n, 3) m; orientation: (I, n, 4) unit quaternions w-first, sign-consistent across demos.
         rate_hz: Hz, the time vector is ``t = arange(n) / rate_hz``, s.
-        k_range: candidate numbers of components, chosen by BIC (:func:`policies.gmr.fit_gmm`).
+        k_range: candidate numbers of components, chosen by BIC (:func:`policies.models.gmr.fit_gmm`).
     """
     position, orientation = np.asarray(position, dtype=float), np.asarray(orientation, dtype=float)
     if position.ndim != 3 or position.shape[2] != 3 or orientation.shape != (*position.shape[:2], 4):

@@ -72,7 +72,7 @@ def force_map(policy, path: Path) -> str:
     xx, yy = np.meshgrid(g + WORKPIECE.center[0], g + WORKPIECE.center[1])
     xy = np.column_stack([xx.ravel(), yy.ravel()])
     inside = np.hypot(*(xy - WORKPIECE.center).T) <= PATH_R1
-    learned = np.where(inside, np.asarray(policy.surface_map.predict(xy))[:, 1], np.nan).reshape(xx.shape)
+    learned = np.where(inside, np.asarray(policy.surface_map.profile_at(xy))[:, 1], np.nan).reshape(xx.shape)
     truth = np.where(inside, force_target(WORKPIECE, xy), np.nan).reshape(xx.shape)
     fig, axes = plt.subplots(1, 2, figsize=(9, 4))
     for ax, img, title in ((axes[0], learned, "GP force map F_hat (N)"), (axes[1], truth, "worker's F* (hidden)")):

@@ -1,0 +1,174 @@
+"""Paper experiments end to end (record if the dataset is missing, fit, evaluate), printed beside the paper.
+
+An :class:`Experiment` is registered by its task package (``EXPERIMENTS`` in ``policies/tasks/<task>/``) and run by
+``scripts/reproduce.py NAME``. Its ``run(context) -> list[Row]`` does the work; :func:`result` shapes the rows into the
+result-file contract (README, "Result files")::
+
+    {"experiment", "seed_paper", "source", "quick", "wall_s", "plots": [...],
+     "rows": [{"label", "variant": {gym.make keywords}, "episodes", "ours": {metric: value},
+               "paper": {metric: value}, ...extra row fields such as "seen"}]}
+
+``"paper"`` holds only what the paper prints. Metric keys are snake_case with the unit as suffix (``_s``, ``_m``,
+``_mm``, ``_deg``, ``_n``, ``_j``); rates and fractions lie in [0, 1] and end in ``_rate`` / ``_fraction``.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from demos.recorder import load_dataset, write_dataset
+from demos.teachers import TEACHERS, record
+
+
+@dataclass
+class Context:
+    """What an experiment run is given.
+
+    Attributes:
+        quick: a small version for tests and smoke runs (few demos and episodes), else the paper's protocol.
+        data_root: folder of cached teacher datasets (recorded on first use, reused after).
+        plots_dir: folder for figures (``None``: draw none).
+        robot: ``"jaco"`` or ``"floating"``.
+        seed: base seed of recordings and evaluations.
+        quiet: no progress bars.
+        plots: paths of the figures written (experiments append to it).
+    """
+
+    quick: bool
+    data_root: Path
+    plots_dir: Path | None = None
+    robot: str = "jaco"
+    seed: int = 0
+    quiet: bool = False
+    plots: list[str] = field(default_factory=list)
+
+    def dataset(
+        self, task: str, episodes: int, env_kwargs: Mapping[str, Any] | None = None, **options: Any
+    ) -> Any:
+        """The ``MinariDataset`` of ``task``'s teacher with these settings: loaded from :attr:`data_root` when an
+        identical recording is cached there, else recorded now (into its own folder, named by the settings)."""
+        return cached_dataset(self.data_root, task, self.robot, episodes, self.seed, env_kwargs, self.quiet, **options)
+
+    def plot(self, name: str) -> Path | None:
+        """Where to write the figure ``name`` (``None`` when plots are off); the path is listed in the result."""
+        if self.plots_dir is None:
+            return None
+        path = self.plots_dir / name
+        path.parent.mkdir(parents=True, exist_ok=True)
+        self.plots.append(str(path))
+        return path
+
+
+@dataclass(frozen=True)
+class Row:
+    """One table row: ``label``, the ``gym.make`` ``variant``, episodes run, our and the paper's metrics, and
+    row fields of the experiment's own (``extra``, e.g. ``{"seen": True}``)."""
+
+    label: str
+    variant: dict[str, Any]
+    episodes: int
+    ours: dict[str, float]
+    paper: dict[str, float] = field(default_factory=dict)
+    extra: dict[str, Any] = field(default_factory=dict)
+
+    def as_dict(self) -> dict[str, Any]:
+        return {"label": self.label, "variant": self.variant, "episodes": self.episodes, "ours": self.ours,
+                "paper": self.paper, **self.extra}
+
+
+@dataclass(frozen=True)
+class Experiment:
+    """A paper table or figure: ``name`` (the CLI argument), its ``task`` key, ``seed_paper`` (``"000"``...),
+    ``source`` (the section, table or figure it reproduces), a one-line ``description`` and ``run``."""
+
+    name: str
+    task: str
+    seed_paper: str
+    source: str
+    description: str
+    run: Callable[[Context], list[Row]]
+
+
+def result(experiment: Experiment, rows: Sequence[Row], context: Context, wall_s: float) -> dict[str, Any]:
+    """The result-file object of a finished run (see the module docstring)."""
+    return {
+        "experiment": experiment.name,
+        "seed_paper": experiment.seed_paper,
+        "source": experiment.source,
+        "quick": context.quick,
+        "wall_s": wall_s,
+        "plots": list(context.plots),
+        "rows": [r.as_dict() for r in rows],
+    }
+
+
+def _fmt(value: Any) -> str:
+    if value is None:
+        return "-"
+    if isinstance(value, bool):
+        return str(value)
+    if isinstance(value, (int, float)):
+        if not math.isfinite(value):
+            return "nan"
+        return f"{value:.3g}" if abs(value) < 1e4 else f"{value:.3e}"
+    return str(value)
+
+
+def format_table(experiment: Experiment, rows: Sequence[Row]) -> str:
+    """Ours beside the paper's number for every row and metric (``-`` where the paper prints none)."""
+    metrics = list(dict.fromkeys(m for r in rows for m in [*r.ours, *r.paper]))
+    width = max([len(r.label) for r in rows] + [5])
+    cols = [max(len(m), 15) for m in metrics]
+    head = f"{'row':{width}s}  " + "  ".join(f"{m:>{c}s}" for m, c in zip(metrics, cols, strict=True))
+    sub = f"{'':{width}s}  " + "  ".join(f"{'ours | paper':>{c}s}" for c in cols)
+    lines = [f"{experiment.name}: {experiment.description} ({experiment.source}, seed {experiment.seed_paper})",
+             head, sub]
+    for r in rows:
+        cells = [f"{_fmt(r.ours.get(m)) + ' | ' + _fmt(r.paper.get(m)):>{c}s}" for m, c in zip(metrics, cols,
+                                                                                              strict=True)]
+        lines.append(f"{r.label:{width}s}  " + "  ".join(cells))
+    return "\n".join(lines)
+
+
+def _settings_dir(task: str, robot: str, episodes: int, seed: int, env_kwargs: Mapping[str, Any],
+                  options: Mapping[str, Any]) -> str:
+    key = json.dumps({"env_kwargs": dict(env_kwargs), "options": dict(options)}, sort_keys=True, default=str)
+    return f"{task}-{robot}-{episodes}ep-seed{seed}-{hashlib.sha1(key.encode()).hexdigest()[:8]}"
+
+
+def cached_dataset(
+    data_root: Path,
+    task: str,
+    robot: str,
+    episodes: int,
+    seed: int,
+    env_kwargs: Mapping[str, Any] | None = None,
+    quiet: bool = False,
+    **options: Any,
+) -> Any:
+    """Load ``task``'s teacher dataset for these settings from ``data_root``, recording it first if it is not there.
+
+    Each distinct (task, robot, episodes, seed, variant, teacher options) recording lives in its own folder under
+    ``data_root``, so a cached dataset is never mixed up with another setting's.
+    """
+    if task not in TEACHERS:
+        raise ValueError(f"task must be one of {sorted(TEACHERS)}, got {task!r}")
+    env_kwargs = dict(env_kwargs or {})
+    root = Path(data_root) / _settings_dir(task, robot, episodes, seed, env_kwargs, options)
+    dataset_id = TEACHERS[task].dataset_id
+    if (root / dataset_id).exists():
+        return load_dataset(dataset_id, root)
+    if not quiet:
+        print(f"recording {episodes} {task} demos ({robot}, seed {seed}) into {root}", flush=True)
+    run, env, _ = record(task, robot, episodes, seed, env_kwargs, **options)
+    try:
+        return write_dataset(env, run, dataset_id, root, description=f"{TEACHERS[task].description}; cached by "
+                             f"policies.experiments ({robot}, {episodes} demos, seed {seed}, {env_kwargs}, {options})")
+    finally:
+        env.close()

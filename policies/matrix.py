@@ -1,0 +1,189 @@
+"""Every (task, policy, seed) cell of a sweep, on local worker processes or as Ray tasks.
+
+A sweep runs in three stages, each a batch of independent jobs handed to one :class:`Backend`:
+
+1. record: each task's teacher dataset (cached under ``data_root`` by :func:`policies.experiments.cached_dataset`);
+2. fit: each (task, policy) once, saved to ``work_dir`` (the fit is seeded, so the file is the same on every backend);
+3. evaluate: each (task, policy, seed) cell, ``episodes`` episodes from env seed ``seed * 1000`` on.
+
+Every job is a pure function of its arguments (seeded recording, fit and episodes; one BLAS thread per worker), so
+the local and the Ray backend give identical cells. ``LocalBackend(workers)`` uses a
+:class:`concurrent.futures.ProcessPoolExecutor` (spawned processes: MuJoCo state is never forked);
+``RayBackend(address)`` runs the same functions as ``ray.remote`` tasks (``address=None`` starts a local Ray, so the
+same command runs on a laptop and on a cluster; ``ray`` is the optional ``[scale]`` extra).
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+from collections.abc import Callable, Sequence
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Protocol
+
+from tqdm.auto import tqdm
+
+#: One BLAS / OpenMP thread per worker: the problems are small and the workers already use every core.
+SINGLE_THREAD = {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
+
+
+class Backend(Protocol):
+    """Runs ``fn(*args)`` for each args tuple, returning the results in order."""
+
+    name: str
+
+    def map(self, fn: Callable[..., Any], jobs: Sequence[tuple], desc: str, quiet: bool) -> list[Any]: ...
+
+
+def _single_threaded() -> None:
+    os.environ.update(SINGLE_THREAD)
+
+
+class LocalBackend:
+    """``workers`` spawned local processes (``workers=1`` runs in this process)."""
+
+    name = "local"
+
+    def __init__(self, workers: int) -> None:
+        if workers < 1:
+            raise ValueError(f"workers must be >= 1, got {workers}")
+        self.workers = workers
+
+    def map(self, fn: Callable[..., Any], jobs: Sequence[tuple], desc: str, quiet: bool) -> list[Any]:
+        bar = tqdm(total=len(jobs), desc=desc, disable=True if quiet else None)
+        if self.workers == 1:
+            out = []
+            for job in jobs:
+                out.append(fn(*job))
+                bar.update()
+            bar.close()
+            return out
+        ctx = multiprocessing.get_context("spawn")
+        with ProcessPoolExecutor(self.workers, mp_context=ctx, initializer=_single_threaded) as pool:
+            futures = [pool.submit(fn, *job) for job in jobs]
+            for f in futures:
+                f.add_done_callback(lambda _: bar.update())
+            out = [f.result() for f in futures]
+        bar.close()
+        return out
+
+
+class RayBackend:
+    """The same jobs as Ray tasks on the cluster at ``address`` (``None``: start a local one)."""
+
+    name = "ray"
+
+    def __init__(self, address: str | None = None, num_cpus: int | None = None) -> None:
+        try:
+            import ray
+        except ImportError as exc:  # pragma: no cover - depends on the extra
+            raise SystemExit("--ray needs the optional extra: pip install 'force_envs[scale]'") from exc
+        self._ray = ray
+        if not ray.is_initialized():
+            root = str(Path(__file__).resolve().parents[1])
+            ray.init(address=address, num_cpus=num_cpus if address is None else None, include_dashboard=False,
+                     log_to_driver=False, runtime_env={"env_vars": {**SINGLE_THREAD, "PYTHONPATH": root}})
+
+    def map(self, fn: Callable[..., Any], jobs: Sequence[tuple], desc: str, quiet: bool) -> list[Any]:
+        remote = self._ray.remote(fn)
+        refs = [remote.remote(*job) for job in jobs]
+        bar = tqdm(total=len(refs), desc=desc, disable=True if quiet else None)
+        pending = list(refs)
+        while pending:
+            done, pending = self._ray.wait(pending, num_returns=1)
+            bar.update(len(done))
+        bar.close()
+        return self._ray.get(refs)
+
+    def shutdown(self) -> None:
+        self._ray.shutdown()
+
+
+@dataclass(frozen=True)
+class Sweep:
+    """What to run: ``tasks`` x their ``policies`` (names; ``None`` = all registered) x ``seeds`` (0..seeds-1),
+    ``episodes`` per cell, on ``robot``; datasets of ``demos`` demonstrations (``None``: the policy's quick size
+    when ``quick`` else the paper's number) cached under ``data_root``; fitted policies saved under ``work_dir``."""
+
+    tasks: tuple[str, ...]
+    policies: tuple[str, ...] | None
+    seeds: int
+    episodes: int
+    robot: str
+    data_root: Path
+    work_dir: Path
+    quick: bool = False
+
+
+def _record(data_root: str, task: str, robot: str, episodes: int, options: tuple) -> str:
+    from policies.experiments import cached_dataset
+
+    cached_dataset(Path(data_root), task, robot, episodes, 0, None, True, **dict(options))
+    return task
+
+
+def _fit(data_root: str, work_dir: str, task: str, name: str, robot: str, episodes: int, options: tuple) -> str:
+    import policies
+    from policies.experiments import cached_dataset
+    from policies.tasks.registry import get_policy
+
+    spec = get_policy(task, name)
+    datasets = {d: cached_dataset(Path(data_root), d, robot, episodes, 0, None, True, **dict(options))
+                for d in spec.datasets}
+    path = Path(work_dir) / f"{task}_{name}.npz"
+    return str(policies.save(spec.fit_from(datasets, seed=0), path, label=spec.key))
+
+
+def _evaluate(policy_file: str, task: str, name: str, seed: int, episodes: int, robot: str) -> dict[str, Any]:
+    import policies
+    from policies.evaluation import evaluate_policy
+    from policies.tasks.registry import get_policy
+
+    spec = get_policy(task, name)
+    ev, _ = evaluate_policy(spec, policies.load(policy_file), episodes, seed * 1000, robot, quiet=True)
+    return {"task": task, "policy": name, "seed": seed, "episodes": episodes, "success_rate": ev.success_rate,
+            "metrics": ev.metrics}
+
+
+def run_sweep(sweep: Sweep, backend: Backend, quiet: bool = False) -> list[dict[str, Any]]:
+    """Record, fit and evaluate every cell of ``sweep`` on ``backend``; the cells in (task, policy, seed) order."""
+    from demos.teachers import TEACHERS
+    from policies.tasks.registry import policies_of
+
+    pairs = []
+    for task in sweep.tasks:
+        specs = policies_of(task)
+        names = list(specs) if sweep.policies is None else [n for n in sweep.policies if n in specs]
+        if not names:
+            raise ValueError(f"task {task!r} has none of the policies {list(sweep.policies or [])}; "
+                             f"registered: {sorted(specs)}")
+        pairs += [specs[n] for n in names]
+    sizes = {}
+    for spec in pairs:
+        demos = spec.quick_episodes if sweep.quick else TEACHERS[spec.task].paper_episodes
+        options = spec.quick_teacher_options if sweep.quick else ()
+        for d in spec.datasets:
+            sizes[(spec.task, d)] = (demos, options)
+    data, work = str(sweep.data_root), str(sweep.work_dir)
+    sweep.work_dir.mkdir(parents=True, exist_ok=True)
+    datasets = sorted({(d, *sizes[(t, d)]) for t, d in sizes})
+    backend.map(_record, [(data, d, sweep.robot, n, o) for d, n, o in datasets], "record", quiet)
+    files = backend.map(
+        _fit, [(data, work, s.task, s.name, sweep.robot, *sizes[(s.task, s.datasets[0])]) for s in pairs], "fit",
+        quiet,
+    )
+    cells = [(f, s.task, s.name, seed, sweep.episodes, sweep.robot) for f, s in zip(files, pairs, strict=True)
+             for seed in range(sweep.seeds)]
+    return backend.map(_evaluate, cells, "evaluate", quiet)
+
+
+def markdown_table(cells: Sequence[dict[str, Any]]) -> str:
+    """One row per cell: task, policy, seed, episodes, success rate and the task's metrics (shared keys only)."""
+    keys = sorted(set.intersection(*(set(c["metrics"]) for c in cells)) - {"is_success"}) if cells else []
+    head = "| task | policy | seed | episodes | success_rate | " + " | ".join(keys) + " |"
+    rule = "|" + "---|" * (5 + len(keys))
+    rows = [f"| {c['task']} | {c['policy']} | {c['seed']} | {c['episodes']} | {c['success_rate']:.3f} | "
+            + " | ".join(f"{c['metrics'][k]:.4g}" for k in keys) + " |" for c in cells]
+    return "\n".join([head, rule, *rows]) + "\n"

@@ -1,0 +1,89 @@
+"""Every registered task policy keeps the TaskPolicy contract: it acts in its declared mode and rate, reads no
+``priv_*`` key, never sees the simulator, and survives a save/load round trip."""
+
+from __future__ import annotations
+
+from collections.abc import Iterator, Mapping
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import policies
+from demos.teachers import TEACHERS
+from policies.experiments import cached_dataset
+from policies.protocol import TaskPolicy
+from policies.tasks.registry import all_policies, get_policy, registered_tasks
+
+STEPS = 40  # control steps per policy: enough to leave every policy's first phase
+
+
+class GuardedObservation(Mapping):
+    """A read-only observation that records the keys read and refuses privileged ones (they are not there)."""
+
+    def __init__(self, obs: Mapping[str, np.ndarray]) -> None:
+        self._obs = {k: v.copy() for k, v in obs.items() if not k.startswith("priv_")}
+        self.read: set[str] = set()
+        self.asked_privileged: list[str] = []
+
+    def __getitem__(self, key: str) -> np.ndarray:
+        if key.startswith("priv_"):
+            self.asked_privileged.append(key)
+            raise KeyError(f"{key} is privileged: a policy may not read it")
+        self.read.add(key)
+        return self._obs[key]
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._obs)
+
+    def __len__(self) -> int:
+        return len(self._obs)
+
+
+@pytest.fixture(scope="module")
+def data_root(tmp_path_factory):
+    return tmp_path_factory.mktemp("registry-datasets")
+
+
+@pytest.mark.parametrize("spec", all_policies(), ids=lambda s: s.key)
+def test_registered_policy_acts_on_public_observations_only(spec, data_root, tmp_path):
+    datasets = {d: cached_dataset(data_root, d, "floating", spec.quick_episodes, 0, None, True,
+                                  **dict(spec.quick_teacher_options)) for d in spec.datasets}
+    policy = spec.fit_from(datasets, seed=0)
+    assert isinstance(policy, TaskPolicy)
+    assert (policy.control, float(policy.control_hz)) == (spec.control, float(spec.control_hz))
+    # A wrapped env with privileged state on: the policy gets only the guarded public view, never the env.
+    env = gym.wrappers.RecordEpisodeStatistics(gym.make(spec.task_env_id, privileged=True,
+                                                        **spec.gym_kwargs("floating")))
+    options = spec.reset_options(0) if spec.reset_options is not None else None
+    obs, _ = env.reset(seed=3, options=options)
+    assert any(k.startswith("priv_") for k in obs), "the env should expose privileged keys in this test"
+    policy.reset(3)
+    reloaded = policies.load(policies.save(policy, tmp_path / "policy", label=spec.key))
+    reloaded.reset(3)
+    state = state2 = None
+    for k in range(STEPS):
+        guarded = GuardedObservation(obs)
+        action, state = policy.predict(guarded, state=state, episode_start=k == 0)
+        action2, state2 = reloaded.predict(GuardedObservation(obs), state=state2, episode_start=k == 0)
+        assert not guarded.asked_privileged, f"{spec.key} asked for {guarded.asked_privileged}"
+        assert env.action_space.contains(np.asarray(action, dtype=np.float32)), f"{spec.key} step {k}"
+        np.testing.assert_array_equal(action, action2)
+        obs, _, terminated, truncated, _ = env.step(action)
+        if terminated or truncated:
+            break
+    env.close()
+
+
+def test_every_task_with_policies_is_a_teacher_task_and_names_are_unique():
+    keys = [s.key for s in all_policies()]
+    assert len(keys) == len(set(keys))
+    assert set(registered_tasks()) <= set(TEACHERS)
+    assert "polish" in registered_tasks()
+
+
+def test_unknown_task_or_policy_is_a_clear_error():
+    with pytest.raises(KeyError, match="polish"):
+        get_policy("no_such_task")
+    with pytest.raises(KeyError, match="registered: .*lfd"):
+        get_policy("polish", "no_such_policy")
