@@ -1,6 +1,6 @@
 """Seed 003's skill policy, shared by the lever-handle Door (sec. IV-A) and the Button (sec. IV-B).
 
-Seed 003: Kramberger et al.-style in-contact LfD, "Learning In-Contact Control Strategies from Demonstration"
+Seed 003, "Learning In-Contact Control Strategies from Demonstration"
 (KUKA LWR 4+, ATI Mini45, 100 Hz; ``shared/seeds/003_baf9d32b34c32c5e.txt``). An HSMM over
 ``z = [x, xdot, q, qdot, f]`` of simultaneous pose and force demonstrations (eqs. 1-5), the belief on the pose
 (eqs. 6-8), GMR of twist and force on the belief (eqs. 9-11), a commanded pose by integration (eqs. 12-13), and a
