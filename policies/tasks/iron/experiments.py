@@ -89,8 +89,40 @@ def _fig7_episode(context: Context, offset: float | None, seed: int, policy: See
     return np.array(rows).T
 
 
+def fig7_metrics(runs: list[np.ndarray], has_table: bool) -> dict[str, float]:
+    """The four Fig. 7 metrics over runs of ``(t, force, z)``: force RMSE (N) against eq. 10 and mean force ratio
+    measured / reference from :data:`FIG7_FROM` on (NaN without a table: nothing to press on), the lowest TCP height
+    (m, base frame) and the fraction of runs that stayed above the table under the board (the floor)."""
+    rmse, ratio, low = [], [], []
+    for t, force, z in runs:
+        window = t >= FIG7_FROM
+        reference = -eq10_force(t[window])
+        rmse.append(float(np.sqrt(np.mean((force[window] - reference) ** 2))))
+        ratio.append(float(force[window].mean() / reference.mean()))
+        low.append(float(z.min()))
+    return {
+        "force_rmse_n": float(np.mean(rmse)) if has_table else float("nan"),
+        "force_ratio": float(np.mean(ratio)) if has_table else float("nan"),
+        "min_tcp_height_m": float(np.min(low)),
+        "above_floor_rate": float(np.mean([z > TABLE_TOP_Z for z in low])),
+    }
+
+
+#: Vertical stiffnesses (N/m) also run in the full experiment (one episode each, in the row's ``k_vertical_sweep``):
+#: what seed 001's "slight" reduction at -5 cm would need (100), and the Iron docstring's 300.
+FIG7_K_SWEEP = (100.0, 300.0)
+
+FIG7_CLAIMS = {
+    "table_0": "close tracking: F^P = 0 at the demonstrated height",
+    "table_minus_5cm": "F^P > 0 compensates the positional error: a slight reduction of the exerted force",
+    "no_table": "no contact; the end-effector is held above the floor by the upward F^P",
+}
+
+
 def run_fig7(context: Context) -> list[Row]:
-    """Seed 001 sec. 3.2, Fig. 7 (module docstring); the stiffness is the learned ``Khat`` at mid-stroke."""
+    """Seed 001 sec. 3.2, Fig. 7 (module docstring); the stiffness is the learned ``Khat`` at mid-stroke (5 episodes
+    per case; quick: 1). The full run also repeats each case with the vertical stiffness replaced by each of
+    :data:`FIG7_K_SWEEP` (the trade-off between the -5 cm and the no-table cases)."""
     policy = _policy(context, "position_force")
     targets, stiffness, _ = _profile(policy.model, 1.0 / policy.control_hz)
     mid = len(targets) // 2
@@ -99,36 +131,25 @@ def run_fig7(context: Context) -> list[Row]:
     episodes = 1 if context.quick else 5
     rows, curves = [], {}
     for label, offset in FIG7_CASES:
-        runs = [
-            _fig7_episode(context, offset, context.seed + EVAL_SEED + i, policy, target, k_mid) for i in range(episodes)
-        ]
+        seeds = [context.seed + EVAL_SEED + i for i in range(episodes)]
+        runs = [_fig7_episode(context, offset, s, policy, target, k_mid) for s in seeds]
         curves[label] = runs[0]
-        rmse, ratio, low = [], [], []
-        for t, force, z in runs:
-            window = t >= FIG7_FROM
-            reference = -eq10_force(t[window])
-            rmse.append(float(np.sqrt(np.mean((force[window] - reference) ** 2))))
-            ratio.append(float(force[window].mean() / reference.mean()))
-            low.append(float(z.min()))
-        has_table = offset is not None
-        ours = {
-            "force_rmse_n": float(np.mean(rmse)) if has_table else float("nan"),
-            "force_ratio": float(np.mean(ratio)) if has_table else float("nan"),
-            "min_tcp_height_m": float(np.min(low)),
-            "above_floor_rate": float(np.mean([z > TABLE_TOP_Z for z in low])),
-        }
-        claim = {
-            "table_0": "close tracking: F^P = 0 at the demonstrated height",
-            "table_minus_5cm": "F^P > 0 compensates the positional error: a slight reduction of the exerted force",
-            "no_table": "no contact; the end-effector is held above the floor by the upward F^P",
-        }[label]
+        sweep = {}
+        for k_z in () if context.quick else FIG7_K_SWEEP:
+            k = k_mid.copy()
+            k[2, :2] = k[:2, 2] = 0.0
+            k[2, 2] = k_z
+            sweep[str(k_z)] = fig7_metrics(
+                [_fig7_episode(context, offset, seeds[0], policy, target, k)], offset is not None
+            )
         extra = {
-            "paper_claim": claim,
+            "paper_claim": FIG7_CLAIMS[label],
             "stiffness_eigen_n_per_m": stiffness_axes(k_mid)[0].tolist(),
             "k_vertical_n_per_m": float(k_mid[2, 2]),
             "reference_height_m": float(target[2]),
+            "k_vertical_sweep": sweep,
         }
-        rows.append(Row(label, {"table_offset": offset}, episodes, ours, {}, extra))
+        rows.append(Row(label, {"table_offset": offset}, episodes, fig7_metrics(runs, offset is not None), {}, extra))
     _plot_fig7(context, curves, float(target[2]))
     return rows
 
@@ -165,8 +186,8 @@ def _plot_fig7(context: Context, curves: Mapping[str, np.ndarray], z_ref: float)
 
 # -- Fig. 10: stiffness ----------------------------------------------------------------------------------------
 def stiffness_split(stiffness: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Per state (``(K, 3, 3)`` N/m, base frame, z up): vertical stiffness ``K_zz`` and horizontal stiffness, the
-    mean eigenvalue of the horizontal block ``K[:2, :2]`` (N/m), each ``(K,)``."""
+    """Per state (``(K, 3, 3)``, base frame, z up; stiffness N/m or covariance m^2): the vertical entry ``K_zz`` and
+    the horizontal one, the mean eigenvalue of the horizontal block ``K[:2, :2]``, each ``(K,)``."""
     return stiffness[:, 2, 2], np.trace(stiffness[:, :2, :2], axis1=1, axis2=2) / 2.0
 
 
@@ -182,8 +203,10 @@ def run_stiffness(context: Context) -> list[Row]:
         "k_vertical_n_per_m": float(np.median(k_v)),
         "k_horizontal_n_per_m": float(np.median(k_h)),
     }
+    cov_v, cov_h = stiffness_split(systems.covariances)  # the same split of Sigma_i (m^2)
     extra = {
         "paper_claim": "vertical stiff, horizontal soft (elongated stiffness ellipsoids, Fig. 10)",
+        "covariance_ratio_horizontal_vertical": float(np.median(cov_h / cov_v)),
         "ratio_per_state": (k_v / k_h).round(3).tolist(),
         "k_range_n_per_m": list(POLICIES[0].fit.keywords["k_range"]),
     }
