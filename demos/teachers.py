@@ -125,10 +125,26 @@ TEACHERS: dict[str, TeacherInfo] = {
 }
 
 
+#: ``gym.make`` keywords a teacher sets itself (the robot is its argument; the paper's protocol fixes the action
+#: mode and rate; datasets hold only what a robot logs), so ``env_kwargs`` may not.
+TEACHER_KEYWORDS = frozenset({"robot", "control", "control_hz", "privileged"})
+
+
 def record(task: str, robot: str, episodes: int, seed: int, env_kwargs: dict | None = None, **options) -> Recording:
-    """Call ``task``'s teacher (a key of :data:`TEACHERS`) with the variant's keywords merged into ``env_kwargs``."""
+    """Call ``task``'s teacher (a key of :data:`TEACHERS`) with the variant's keywords merged into ``env_kwargs``.
+
+    ``env_kwargs`` must be a dict of ``gym.make`` keywords other than :data:`TEACHER_KEYWORDS` (``ValueError``).
+    """
     if task not in TEACHERS:
         raise ValueError(f"task must be one of {sorted(TEACHERS)}, got {task!r}")
+    if env_kwargs is not None and not isinstance(env_kwargs, dict):
+        raise TypeError(f"env_kwargs must be a dict of gym.make keywords, got {env_kwargs!r}")
+    fixed = sorted(set(env_kwargs or {}) & TEACHER_KEYWORDS)
+    if fixed:
+        raise ValueError(
+            f"env_kwargs must not set {fixed}: the {task} teacher sets {sorted(TEACHER_KEYWORDS)} itself "
+            "(robot is record()'s own argument)"
+        )
     info = TEACHERS[task]
     fn: Callable[..., Recording] = getattr(importlib.import_module(info.module), info.function)
     return fn(robot, episodes, seed, env_kwargs={**dict(info.env_kwargs), **(env_kwargs or {})}, **options)

@@ -33,15 +33,23 @@ _ENV_KEYWORDS = frozenset(inspect.signature(ForceEnv.__init__).parameters) - {"s
 
 
 def make_task_env(name: str, **kwargs: Any) -> ForceEnv:
-    """Build ``force_envs/<name>-v0``: :class:`ForceEnv` keywords go to the env, the rest to the task's constructor."""
+    """Build ``force_envs/<name>-v0``: :class:`ForceEnv` keywords go to the env, the rest to the task's constructor.
+
+    An unknown keyword raises ``TypeError`` naming the accepted ones; a bad value, the task's or the env's error.
+    """
+    if name not in TASKS:
+        raise ValueError(f"name must be one of {sorted(TASKS)}, got {name!r}")
     module, cls = TASKS[name].split(":")
     task_cls = getattr(importlib.import_module(module), cls)
+    task_keywords = frozenset(inspect.signature(task_cls.__init__).parameters) - {"self"}
+    unknown = sorted(set(kwargs) - _ENV_KEYWORDS - task_keywords)
+    if unknown:
+        raise TypeError(
+            f"force_envs/{name}-v0: unknown keyword(s) {unknown}; env keywords: {sorted(_ENV_KEYWORDS)}, "
+            f"task keywords: {sorted(task_keywords)} (see {module}'s docstring)"
+        )
     env_kwargs = {k: kwargs.pop(k) for k in list(kwargs) if k in _ENV_KEYWORDS}
-    try:
-        task = task_cls(**kwargs)
-    except TypeError as exc:
-        raise TypeError(f"force_envs/{name}-v0: bad task keyword ({exc}); see {module}'s docstring") from exc
-    return ForceEnv(task, **env_kwargs)
+    return ForceEnv(task_cls(**kwargs), **env_kwargs)
 
 
 def _entry_point(name: str) -> str:

@@ -26,14 +26,31 @@ Action: see :mod:`force_envs.control.action_modes` (``control=`` keyword). When 
 command (seed 004's pedal: +1 open, -1 closed, see :meth:`Gripper.finger_target`); the gravity compensation of the
 wrench then includes the fingers' mass (they hang below the sensor). Without a gripper nothing changes.
 
-``info`` always has ``is_success`` and ``physics_diverged``; the task's metrics are added when the episode ends
-(terminated or truncated), with ``energy`` (J): seed 000 eq. 10 with the joint mechanical power
-sum_i |tau_i qdot_i| standing in for U_i I_i, sampled once per control step (hinge joints; for the floating robot
-its free joint's generalised forces).
+``info`` always has ``is_success``, ``physics_diverged``, ``ft_saturated`` and ``protective_stop``; the task's
+metrics are added when the episode ends (terminated or truncated), with ``energy`` (J): seed 000 eq. 10 with the
+joint mechanical power sum_i |tau_i qdot_i| standing in for U_i I_i, sampled once per control step (hinge joints;
+for the floating robot its free joint's generalised forces).
+
+Faults (checked once per control step on arrays the step computes anyway):
+
+- ``ft_saturated``: a channel of the F/T sensor's raw sample reached its range (``ft_range``, default an ATI
+  Mini45's, :data:`force_envs.ft_sensor.MINI45_RANGE`); the reading is clipped there, as a real sensor's is.
+- ``protective_stop``: the true external force on the tool (noise-free, unsaturated, the simulator's) exceeded the
+  task's :attr:`~force_envs.task.Task.max_contact_force`, as a real arm's protective stop does; the episode is
+  truncated. ``protective_stop=False`` disables it (the flag then stays ``False``).
+- ``physics_diverged``: MuJoCo raised a bad-qacc/qvel/qpos warning in any substep (it then resets the state
+  silently), or the TCP left the plausible region before that: faster than :data:`MAX_TCP_SPEED` (m/s) or
+  :data:`MAX_TCP_ANGULAR_SPEED` (rad/s), farther than :data:`MAX_TCP_DISTANCE` (m) from the base, or more than
+  :data:`MAX_TABLE_PENETRATION` (m) below the table top. The episode is truncated, the task does not score that
+  step (reward 0), ``is_success`` is ``False`` and every numeric metric is NaN (a diverged run measured nothing).
+
+MuJoCo's own warnings go to the ``logging`` logger ``"force_envs.mujoco"`` (not to a ``MUJOCO_LOG.TXT`` file in the
+working directory).
 """
 
 from __future__ import annotations
 
+import logging
 from typing import Any
 
 import gymnasium as gym
@@ -41,13 +58,14 @@ import mujoco
 import numpy as np
 from gymnasium import spaces
 
+from force_envs.checks import check_bool, check_options, check_real, check_vector
 from force_envs.control.action_modes import make_mode
 from force_envs.control.impedance import ImpedanceController, add_impedance_actuators
-from force_envs.ft_sensor import FTNoise, FTSensor
+from force_envs.ft_sensor import MINI45_RANGE, FTNoise, FTSensor
 from force_envs.sim.kinematics import solve_site_ik
 from force_envs.sim.robot import FLANGE, JACO_HOME, JointParams
 from force_envs.sim.rotations import CONJ, quat_mul
-from force_envs.sim.scene import build_scene, compile_scene
+from force_envs.sim.scene import TABLE_TOP_Z, build_scene, compile_scene
 from force_envs.sim.tool import FLANGE_TO_TOOL_QUAT, GRIPPER_FINGERS, TCP_SITE
 from force_envs.task import StepState, Task
 
@@ -56,6 +74,46 @@ _DIVERGENCE = [
     int(w)
     for w in (mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_BADQVEL, mujoco.mjtWarning.mjWARN_BADQPOS)
 ]
+#: Divergence bounds on the TCP (see the module docstring). The teachers peak at 0.39 m/s and 1.4 rad/s (Door, both
+#: robots); a diverging simulation passes these bounds steps before MuJoCo's own warning fires.
+MAX_TCP_SPEED = 5.0  # m/s
+MAX_TCP_ANGULAR_SPEED = 30.0  # rad/s
+MAX_TCP_DISTANCE = 1.5  # m from the base origin
+MAX_TABLE_PENETRATION = 0.05  # m below the table top (the table is 4 cm thick)
+
+_LOG = logging.getLogger("force_envs.mujoco")
+
+
+def _log_mujoco_warning(message: str) -> None:
+    """MuJoCo's warning handler: to Python logging instead of ``MUJOCO_LOG.TXT`` in the working directory."""
+    _LOG.warning("MuJoCo: %s", message)
+
+
+mujoco.set_mju_user_warning(_log_mujoco_warning)
+
+
+def _ft_noise(value: FTNoise | dict | None) -> FTNoise:
+    """``ft_noise`` as an :class:`FTNoise`: a plain dict (what ``EnvSpec.to_json`` stores) becomes one."""
+    if value is None:
+        return FTNoise()
+    if isinstance(value, FTNoise):
+        return value
+    if isinstance(value, dict):
+        try:
+            return FTNoise.from_dict(value)
+        except TypeError as exc:
+            raise TypeError(f"ft_noise: {exc}") from exc
+    raise TypeError(f"ft_noise must be None, an FTNoise or a dict of its fields, got {value!r}")
+
+
+def _nan_metrics(info: dict[str, Any]) -> dict[str, float]:
+    """NaN for every numeric entry of ``info`` (bools, such as the fault flags, are kept): a diverged run measured
+    nothing, and its numbers would look like results."""
+    return {
+        k: float("nan")
+        for k, v in info.items()
+        if isinstance(v, (int, float, np.integer, np.floating)) and not isinstance(v, (bool, np.bool_))
+    }
 
 
 def _box(shape: tuple[int, ...]) -> spaces.Box:
@@ -77,9 +135,12 @@ class ForceEnv(gym.Env):
         control: action mode, see :mod:`force_envs.control.action_modes`.
         control_hz: policy rate (Hz); physics runs at 500 Hz, so ``500 / control_hz`` must be an integer.
         privileged: add the task's hidden state (``priv_*`` keys) to the observation.
-        ft_noise: sensor imperfections (default: ideal).
+        ft_noise: sensor imperfections (default: ideal), an :class:`FTNoise` or a dict of its fields.
+        ft_range: the sensor's measuring range per channel (6: N, N, N, N m, N m, N m), ``None`` for unlimited.
+        protective_stop: truncate the episode when the true external force on the tool exceeds the task's
+            ``max_contact_force`` (N).
         randomize_joints: draw the Jaco's armature and friction from :class:`JointParams` ranges each reset.
-        max_episode_seconds: override the task's episode length (s).
+        max_episode_seconds: override the task's episode length (s, > 0); ``None`` keeps the task's.
         render_mode: ``None`` or ``"rgb_array"`` (offscreen; set ``MUJOCO_GL=egl`` or ``osmesa`` headless).
         width, height, camera: render size (px) and camera name (``"front"`` or ``"side"``).
     """
@@ -93,7 +154,9 @@ class ForceEnv(gym.Env):
         control: str = "delta_pose",
         control_hz: float = 20.0,
         privileged: bool = False,
-        ft_noise: FTNoise | None = None,
+        ft_noise: FTNoise | dict | None = None,
+        ft_range: tuple[float, ...] | None = MINI45_RANGE,
+        protective_stop: bool = True,
         randomize_joints: bool = False,
         max_episode_seconds: float | None = None,
         render_mode: str | None = None,
@@ -103,9 +166,17 @@ class ForceEnv(gym.Env):
     ) -> None:
         if render_mode not in (None, "rgb_array"):
             raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
+        control_hz = check_real("control_hz", control_hz, 0.0, low_open=True, unit="Hz")
         self.task = task
-        self.privileged = privileged
-        self.randomize_joints = randomize_joints
+        self.privileged = check_bool("privileged", privileged)
+        self.randomize_joints = check_bool("randomize_joints", randomize_joints)
+        self.protective_stop = check_bool("protective_stop", protective_stop)
+        noise = _ft_noise(ft_noise)
+        ft_limit = np.full(6, np.inf) if ft_range is None else check_vector("ft_range", ft_range, 6, unit="N, N m")
+        if not (ft_limit > 0).all():
+            raise ValueError(f"ft_range must be 6 positive limits (N, N m) or None, got {ft_range!r}")
+        if max_episode_seconds is not None:
+            max_episode_seconds = check_real("max_episode_seconds", max_episode_seconds, 0.0, low_open=True, unit="s")
         self.render_mode = render_mode
         spec, self.scene = build_scene(robot, task.tool, add_fixtures=task.add_fixtures)
         physics_dt = spec.option.timestep
@@ -131,9 +202,13 @@ class ForceEnv(gym.Env):
         self._act_high = self.action_space.high.astype(np.float64)
         self._warning_number = self.data.warning.number
         self.controller = ImpedanceController(self.model, self.dt)
-        self.sensor = FTSensor(self.model, self.data, ft_noise or FTNoise(), self.dt)
-        self.max_episode_seconds = max_episode_seconds or task.max_episode_seconds
+        self.sensor = FTSensor(self.model, self.data, noise, self.dt, ft_limit)
+        self.max_episode_seconds = task.max_episode_seconds if max_episode_seconds is None else max_episode_seconds
         self._max_steps = int(round(self.max_episode_seconds / self.dt))
+        if self._max_steps < 1:
+            raise ValueError(
+                f"max_episode_seconds={max_episode_seconds} is shorter than one control period {self.dt} s"
+            )
 
         robot_info = self.scene.robot
         jids = [self.model.joint(n).id for n in robot_info.joint_names]
@@ -188,7 +263,11 @@ class ForceEnv(gym.Env):
             armature, friction, _ = params.arrays()
             m.dof_armature[self._dofs] = armature
             m.dof_frictionloss[self._dofs] = friction
-        pos, quat = self.task.reset(m, d, self.np_random, dict(options or {}))
+        options = dict(options or {})
+        check_options(type(self.task).__name__, options, self.task.reset_options)
+        pos, quat = self.task.reset(m, d, self.np_random, options)
+        if not (np.isfinite(pos).all() and np.isfinite(quat).all()):
+            raise ValueError(f"{type(self.task).__name__}: the task start pose is not finite ({pos}, {quat})")
         self._place_robot(pos, quat)
         command = self.mode.reset(*self.controller.tcp_pose(d))
         self.controller.reset(d, command)
@@ -201,7 +280,8 @@ class ForceEnv(gym.Env):
         self._warnings = self._divergence_count()
         self._energy = 0.0
         self._state = self._step_state()
-        return self._observation(), {"is_success": False, "physics_diverged": False}
+        info = {"is_success": False, "physics_diverged": False, "ft_saturated": False, "protective_stop": False}
+        return self._observation(), info
 
     def _place_robot(self, pos: np.ndarray, quat: np.ndarray) -> None:
         m, d = self.model, self.data
@@ -216,7 +296,7 @@ class ForceEnv(gym.Env):
                 residual = solve_site_ik(m, d, TCP_SITE, pos, quat, self._dofs)
                 if residual <= 1e-4:
                     break
-            if residual > 1e-3:
+            if not residual <= 1e-3:  # NaN included
                 raise RuntimeError(f"the Jaco cannot reach the task start pose {pos} (IK residual {residual:.4f})")
         else:
             # Free joint: flange pose such that the TCP lands on (pos, quat).
@@ -247,23 +327,43 @@ class ForceEnv(gym.Env):
             d.ctrl[self._grip_ctrl] = self.gripper.finger_target(float(a[-1]))
         mujoco.mj_step(m, d, nstep=self.n_substeps)
         self._steps += 1
-        diverged = self._divergence_count() > self._warnings
         self.sensor.update(d, self.np_random)
         self._state = state = self._step_state()
+        diverged = self._diverged(state)
+        stopped = (
+            self.protective_stop and not diverged and self.sensor.true_force_exceeds(d, self.task.max_contact_force)
+        )
         self._energy += state.joint_power * self.dt
-        reward, terminated, info = self.task.step(state)
-        truncated = diverged or self._steps >= self._max_steps
-        info["physics_diverged"] = bool(diverged)
-        if diverged:
-            reward, info["is_success"] = 0.0, False
+        if diverged:  # the state is garbage: the task does not score it
+            reward, terminated, info = 0.0, False, {}
+        else:
+            reward, terminated, info = self.task.after_step(state)
+        truncated = diverged or stopped or self._steps >= self._max_steps
         if terminated or truncated:
             info.update(self.task.episode_metrics())
             info["energy"] = self._energy
-        return self._observation(), float(reward), bool(terminated and not diverged), bool(truncated), info
+        if diverged:
+            info.update(_nan_metrics(info), is_success=False)
+        info["physics_diverged"] = diverged
+        info["ft_saturated"] = self.sensor.saturated
+        info["protective_stop"] = stopped
+        return self._observation(), float(reward), bool(terminated), bool(truncated), info
 
     def _divergence_count(self) -> int:
         w = self._warning_number  # a view into MjData (reading data.warning builds a wrapper each time)
         return int(w[_DIVERGENCE[0]]) + int(w[_DIVERGENCE[1]]) + int(w[_DIVERGENCE[2]])
+
+    def _diverged(self, state: StepState) -> bool:
+        """MuJoCo warned in a substep, or the TCP left the plausible region (module docstring); NaN counts."""
+        if self._divergence_count() > self._warnings:
+            return True
+        p, v, w = state.tcp_pos, state.tcp_linvel, state.tcp_angvel
+        return not (
+            v @ v <= MAX_TCP_SPEED**2
+            and w @ w <= MAX_TCP_ANGULAR_SPEED**2
+            and p @ p <= MAX_TCP_DISTANCE**2
+            and p[2] >= TABLE_TOP_Z - MAX_TABLE_PENETRATION
+        )
 
     # ------------------------------------------------------------------------------------------------------------
     def _step_state(self) -> StepState:

@@ -15,16 +15,24 @@ Imperfections, all optional and drawn from the env's own seeded RNG so ``reset(s
 white Gaussian noise per sample, a constant bias per episode, and a first-order low-pass filter with cut-off
 ``lowpass_hz`` (seed 000 smooths its wrench with a Butterworth filter, seed 004 with a 1 Hz one) applied to the raw
 channel at the control rate before compensation.
+
+Range: each channel of the raw sample saturates at the sensor's measuring range (``wrench_range``; default
+:data:`MINI45_RANGE`), before filtering, as a real transducer's does; :attr:`FTSensor.saturated` says when it did.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
+from typing import Any
 
 import mujoco
 import numpy as np
 
 from force_envs.sim.tool import FORCE_SENSOR, FT_SITE, TOOL_BODY, TORQUE_SENSOR
+
+#: Measuring range (N, N, N, N m, N m, N m) of an ATI Mini45 with SI-580-20 calibration (ATI's data sheet): +-580 N
+#: in x and y, +-1160 N along z, +-20 N m about each axis. The teachers' raw readings peak at 50 N and 8 N m.
+MINI45_RANGE = (580.0, 580.0, 1160.0, 20.0, 20.0, 20.0)
 
 
 @dataclass(frozen=True)
@@ -46,16 +54,40 @@ class FTNoise:
         if self.lowpass_hz is not None and not self.lowpass_hz > 0:
             raise ValueError(f"FTNoise.lowpass_hz must be > 0 or None, got {self.lowpass_hz}")
 
+    @classmethod
+    def from_dict(cls, values: dict[str, Any]) -> FTNoise:
+        """The inverse of ``dataclasses.asdict`` (which is how ``EnvSpec.to_json`` stores an ``FTNoise``; JSON turns
+        its tuples into lists). Unknown keys raise ``TypeError`` naming the fields."""
+        names = [f.name for f in fields(cls)]
+        unknown = sorted(set(values) - set(names))
+        if unknown:
+            raise TypeError(f"unknown FTNoise field(s) {unknown}; fields: {names}")
+        return cls(**{k: tuple(v) if isinstance(v, list) else v for k, v in values.items()})
+
 
 class FTSensor:
     """Reads, corrupts, filters and gravity-compensates the wrist wrench once per control step."""
 
-    def __init__(self, model: mujoco.MjModel, data: mujoco.MjData, noise: FTNoise, sample_dt: float) -> None:
+    def __init__(
+        self,
+        model: mujoco.MjModel,
+        data: mujoco.MjData,
+        noise: FTNoise,
+        sample_dt: float,
+        wrench_range: np.ndarray | None = None,
+    ) -> None:
+        """``wrench_range`` (6,): the saturation limit per raw channel (N, N m; default :data:`MINI45_RANGE`)."""
         self.noise = noise
+        self._range = np.asarray(MINI45_RANGE if wrench_range is None else wrench_range, dtype=float)
+        self._neg_range = -self._range
+        self._range_list = self._range.tolist()  # a Python loop over 6 floats beats numpy's reductions here
+        #: Whether the latest raw sample reached the range on any channel (it is then clipped there).
+        self.saturated = False
         self._site = model.site(FT_SITE).id
         fadr = model.sensor(FORCE_SENSOR).adr[0]
         tadr = model.sensor(TORQUE_SENSOR).adr[0]
         self._adr = np.r_[fadr : fadr + 3, tadr : tadr + 3]
+        self._force = slice(fadr, fadr + 3)
         self._std = np.asarray(noise.noise_std, dtype=float)
         self._bias_std = np.asarray(noise.bias_std, dtype=float)
         self._noisy = bool(np.any(self._std > 0))
@@ -63,6 +95,7 @@ class FTSensor:
         self._gravity = model.opt.gravity.copy()
         self.mass, self.com_sensor = self._calibrate(model, data)
         self._weight = self.mass * self._gravity
+        self._weight_norm = float(np.linalg.norm(self._weight))
         self._bias = np.zeros(6)
         self._state = np.zeros(6)
         self.raw = np.zeros(6)
@@ -82,7 +115,7 @@ class FTSensor:
     def reset(self, data: mujoco.MjData, rng: np.random.Generator) -> None:
         """Draw this episode's bias and start the filter at the current (noise-free) reading."""
         self._bias = rng.normal(0.0, self._bias_std) if np.any(self._bias_std > 0) else np.zeros(6)
-        self._state = data.sensordata[self._adr] + self._bias
+        self._state = self._saturate(data.sensordata[self._adr] + self._bias)
         self._compensate(data)
 
     def update(self, data: mujoco.MjData, rng: np.random.Generator) -> None:
@@ -90,8 +123,29 @@ class FTSensor:
         sample = data.sensordata[self._adr] + self._bias
         if self._noisy:
             sample = sample + rng.normal(0.0, self._std)
-        self._state += self._alpha * (sample - self._state)
+        self._state += self._alpha * (self._saturate(sample) - self._state)
         self._compensate(data)
+
+    def _saturate(self, sample: np.ndarray) -> np.ndarray:
+        """Clip ``sample`` (6,) in place to the range and set :attr:`saturated`; in range nothing changes."""
+        self.saturated = any(abs(v) >= r for v, r in zip(sample.tolist(), self._range_list, strict=True))
+        if self.saturated:
+            np.minimum(np.maximum(sample, self._neg_range, out=sample), self._range, out=sample)
+        return sample
+
+    def true_force_exceeds(self, data: mujoco.MjData, limit: float) -> bool:
+        """Whether the true external force on the tool (the noise-free, unsaturated, unfiltered reading,
+        gravity-compensated; inertial forces included) exceeds ``limit`` (N) in magnitude.
+
+        |F_ext| <= |f| + m g, so the compensation is computed only when the raw force comes within the tool's
+        weight of the limit.
+        """
+        f = data.sensordata[self._force]
+        margin = limit - self._weight_norm
+        if margin > 0 and f @ f <= margin * margin:
+            return False
+        ext = data.site_xmat[self._site].reshape(3, 3) @ f + self._weight  # = -F_ext
+        return bool(ext @ ext > limit * limit)
 
     def _compensate(self, data: mujoco.MjData) -> None:
         rot = data.site_xmat[self._site].reshape(3, 3)

@@ -54,6 +54,12 @@ class Task(ABC):
     max_episode_seconds: float = 10.0
     #: Workspace and action limits for this task's action modes.
     limits: ModeLimits = ModeLimits()
+    #: The keys :meth:`reset` reads from ``options``; the env refuses any other key, naming these.
+    reset_options: tuple[str, ...] = ()
+    #: Protective-stop limit (N): the env truncates the episode when the true external force on the tool exceeds
+    #: it, as a real arm's protective stop does (150 N is Universal Robots' default force limit). Each task
+    #: documents its value next to its teacher's peak force, which must stay well below it.
+    max_contact_force: float = 150.0
 
     @abstractmethod
     def add_fixtures(self, spec: mujoco.MjSpec) -> None:
@@ -74,7 +80,10 @@ class Task(ABC):
     def reset(
         self, model: mujoco.MjModel, data: mujoco.MjData, rng: np.random.Generator, options: dict[str, Any]
     ) -> tuple[np.ndarray, np.ndarray]:
-        """Draw a new episode (scene state in ``data``/``model``) and return the TCP start pose (pos, quat)."""
+        """Draw a new episode (scene state in ``data``/``model``) and return the TCP start pose (pos, quat).
+
+        ``options`` holds only keys of :attr:`reset_options` (the env checked); bad values raise ``ValueError``.
+        """
 
     @abstractmethod
     def public_obs(self) -> dict[str, np.ndarray]:
@@ -85,8 +94,8 @@ class Task(ABC):
         """Current values of :meth:`privileged_spaces`."""
 
     @abstractmethod
-    def step(self, state: StepState) -> tuple[float, bool, dict[str, Any]]:
-        """After each control step: (reward, terminated, per-step info including ``is_success``)."""
+    def after_step(self, state: StepState) -> tuple[float, bool, dict[str, Any]]:
+        """Score the control step the env just ran: (reward, terminated, per-step info including ``is_success``)."""
 
     @abstractmethod
     def episode_metrics(self) -> dict[str, Any]:

@@ -49,7 +49,8 @@ Reward (per control step, dense, from hidden state): 0.1 * (1 - tanh(10 d_reach)
 0.5 * (2 - tanh(10 d_place)) while it is, and 10 on the step of success; d_reach is the TCP-to-target-box distance
 (m), d_place the target's horizontal distance from the place location (m).
 
-Episode end: terminated on success; truncated at ``max_episode_seconds`` (40 s) or on physics divergence.
+Episode end: terminated on success; truncated at ``max_episode_seconds`` (40 s), on physics divergence or on a
+protective stop (the true force on the tool above ``max_contact_force`` = 150 N; the teacher peaks at 4 N).
 
 ``info`` every step: ``is_success``; ``picked`` (the target box is held by the tool and lifted >= 10 mm off its
 start height); ``placed`` (the target box rests released on the table, centre within 30 mm of the place location,
@@ -84,6 +85,7 @@ import mujoco
 import numpy as np
 from gymnasium import spaces
 
+from force_envs.checks import check_real
 from force_envs.sim.contact import (
     BIT_ARM,
     BIT_TOOL,
@@ -174,14 +176,13 @@ class BoxPickTask(Task):
 
     tool = GRIPPER_TOOL
     max_episode_seconds = 40.0
+    reset_options = ("arrangement",)
 
     def __init__(
         self, arrangement: Sequence[str] | None = None, box_mass: float = 0.25, placement_noise: float = 0.004
     ) -> None:
-        if not 0.1 <= box_mass <= 0.6:
-            raise ValueError(f"box_mass must be in [0.1, 0.6] kg, got {box_mass}")
-        if not 0.0 <= placement_noise <= 0.01:
-            raise ValueError(f"placement_noise must be in [0, 0.01] m, got {placement_noise}")
+        box_mass = check_real("box_mass", box_mass, 0.1, 0.6, unit="kg")
+        placement_noise = check_real("placement_noise", placement_noise, 0.0, 0.01, unit="m")
         self.arrangement = None if arrangement is None else check_arrangement(arrangement)
         self.box_mass = box_mass
         self.placement_noise = placement_noise
@@ -302,7 +303,7 @@ class BoxPickTask(Task):
         moved = np.linalg.norm(data.xpos[bodies] - self._start[self._others], axis=1) > DISTURB_LIMIT
         return bool((moved | (data.xmat[bodies, 8] < COS_TILT_LIMIT)).any())
 
-    def step(self, state: StepState) -> tuple[float, bool, dict[str, Any]]:
+    def after_step(self, state: StepState) -> tuple[float, bool, dict[str, Any]]:
         data, t = state.data, self._target
         touching, in_contact, force = self._contacts(data)
         if in_contact and not self._in_contact and self._free_time >= TOUCH_GAP:

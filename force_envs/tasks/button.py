@@ -53,9 +53,10 @@ TCP's distance from the cap top; +5 at the first click; after it 0.1 + 0.1 min(h
 the TCP height above the cap top; +5 at the end (success held still); -5 for each further click; -0.01 per N of
 contact force over 40 N.
 
-Episode end: terminated when successful with the pen held still (TCP speed below 0.02 m/s), so that
-demonstrations end where the person stopped, not on the retraction threshold (an average of demonstrations cut
-at 30 mm would end short of it); truncated at ``max_episode_seconds`` (12 s) or on physics divergence.
+Episode end: terminated when successful with the pen held still (TCP speed below 0.02 m/s), so that demonstrations
+end where the person stopped, not on the retraction threshold (an average of demonstrations cut at 30 mm would end
+short of it); truncated at ``max_episode_seconds`` (12 s), on physics divergence or on a protective stop (the true
+force on the tool above ``max_contact_force`` = 150 N; the teacher peaks at 31 N).
 
 Success (``is_success``): the button clicked exactly once (a second click toggles it back), was released, and the
 tool is retracted: out of contact with the button and panel, TCP at least 30 mm above the cap top. The approach,
@@ -80,6 +81,7 @@ import mujoco
 import numpy as np
 from gymnasium import spaces
 
+from force_envs.checks import check_real
 from force_envs.reference import DemoReference, ReproductionLog, reference_from_options
 from force_envs.sim.contact import RIGID_FIXTURE, VISUAL, ContactProfile, add_net_contact_sensor, set_contact
 from force_envs.sim.rotations import frame_quat
@@ -208,12 +210,11 @@ class ButtonTask(Task):
     """See the module docstring. Keywords: ``button_offset`` (m), ``button`` (:class:`ButtonMechanism`)."""
 
     tool = PEN
+    reset_options = ("reference",)
     max_episode_seconds = 12.0
 
     def __init__(self, button_offset: float = 0.0, button: ButtonMechanism = BUTTON) -> None:
-        offset = float(button_offset)
-        if not np.isfinite(offset) or abs(offset) > MAX_OFFSET:
-            raise ValueError(f"button_offset must be within +-{MAX_OFFSET} m, got {button_offset!r}")
+        offset = check_real("button_offset", button_offset, -MAX_OFFSET, MAX_OFFSET, unit="m")
         if not isinstance(button, ButtonMechanism):
             raise ValueError(f"button must be a ButtonMechanism, got {type(button).__name__}")
         self.button_offset = offset
@@ -344,7 +345,7 @@ class ButtonTask(Task):
         panel = data.sensordata[self._panel_adr : self._panel_adr + 4]
         return bool(cap[0] > 0 or panel[0] > 0), -(cap[1:4] + panel[1:4])
 
-    def step(self, state: StepState) -> tuple[float, bool, dict[str, Any]]:
+    def after_step(self, state: StepState) -> tuple[float, bool, dict[str, Any]]:
         in_contact, force = self.true_contact(state.data)
         self.force_true = f = float(np.sqrt(force @ force))
         self.peak_force = max(self.peak_force, f)

@@ -67,7 +67,9 @@ latch is released, + 10 on the step the episode terminates (below). Terms use hi
 
 Episode end: push_bar terminates when the door is open >= 30 deg ("open it wider"; success); lever_handle when the
 lever, once unlatched, is back below 5 deg (the handle was pulled down and let go; success is having unlatched it).
-Truncated at ``max_episode_seconds`` (push_bar 10 s, lever_handle 8 s) or on physics divergence.
+Truncated at ``max_episode_seconds`` (push_bar 10 s, lever_handle 8 s), on physics divergence or on a protective
+stop (the true force on the tool above ``max_contact_force`` = 150 N; the teacher peaks at 53 N (push bar; lever
+handle 21 N)).
 
 ``info`` per step: ``is_success``, ``contact_force_true`` (N: norm of the net contact force between the hand and the
 mechanism, from a simulator contact sensor, never from the F/T reading), ``in_contact``, ``mechanism_angle_deg``,
@@ -265,7 +267,7 @@ def _add_push_bar_door(spec: mujoco.MjSpec) -> str:
     for dy in (-0.07, 0.07):
         _box(bar, (-BAR_ARM, dy - 0.006, -0.006), (0.0, dy + 0.006, 0.006), MECHANISM, rgba=grey, mass=0.03)
     bar.add_site(name=GRASP_SITE, pos=(-BAR_ARM, 0, 0), size=(0.005, 0, 0), group=4)
-    # The latch: the door held at 0 while the bar is up (toggled in DoorTask.step).
+    # The latch: the door held at 0 while the bar is up (toggled in DoorTask.after_step).
     spec.add_equality(
         name=LATCH,
         type=mujoco.mjtEq.mjEQ_JOINT,
@@ -324,6 +326,7 @@ class DoorTask(Task):
     ``"lever_handle"`` seed 003 sec. IV-A)."""
 
     tool = DOOR_HAND
+    reset_options = ("reference",)
     #: delta_pose's target may lead the TCP by 35 mm (52 N at its 1500 N/m) instead of 20 mm (30 N): the bar needs
     #: up to 33 N, and a default-mode agent should be able to press it.
     limits = ModeLimits(max_lead=0.035)
@@ -438,7 +441,7 @@ class DoorTask(Task):
             return door >= OPEN_ANGLE
         return self.unlatched_ever and angle < RELEASE_ANGLE
 
-    def step(self, state: StepState) -> tuple[float, bool, dict[str, Any]]:
+    def after_step(self, state: StepState) -> tuple[float, bool, dict[str, Any]]:
         data = state.data
         angle, door = self.angles(data)
         self._update_latch(data, angle, door, state.time)

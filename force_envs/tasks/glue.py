@@ -30,8 +30,8 @@ about critical; 5 mm travel, 0.5 N preload), seed 002's 3D-printed conical tip m
 at any tilt the 16 degree slopes need).
 
 Each reset shifts the workpiece by an offset drawn uniformly in +-10 mm (x and y; ``options={"offset": (dx, dy)}``
-fixes it); the path moves with it. The TCP starts 40 mm above the path start along its normal, 15 mm back along the
-path, in free air.
+fixes it, each within +-50 mm); the path moves with it. The TCP starts 40 mm above the path start along its
+normal, 15 mm back along the path, in free air.
 
 Observation: the base env's keys (see :mod:`force_envs.env`) plus the task's public inputs (as a CAD path gives):
 
@@ -57,7 +57,8 @@ xy-distance understates the in-surface one by <= 4 %).
 
 Episode end: terminated when the glue front (the farthest arc length glued, advancing at most 10 mm a step) is
 within 5 mm of the path end and the tip has retracted, out of contact, 20 mm above the path end; truncated at
-``max_episode_seconds`` (20 s) or on physics divergence.
+``max_episode_seconds`` (20 s), on physics divergence or on a protective stop (the true force on the tool above
+``max_contact_force`` = 150 N; the teacher peaks at 6 N).
 
 Metrics (``info`` at the episode end; all from the simulator's contact sensors (``contact_force_true`` per step),
 never from the F/T reading a policy sees):
@@ -104,6 +105,7 @@ import mujoco
 import numpy as np
 from gymnasium import spaces
 
+from force_envs.checks import check_real, check_vector
 from force_envs.sim.contact import (
     BIT_ARM,
     BIT_TOOL,
@@ -124,6 +126,7 @@ N_WAYPOINTS = 32
 WORKPIECES = ("pcb", "membrane")
 CENTER = (0.46, 0.0)
 OFFSET_RANGE = 0.01  # m, uniform +- in x and y
+MAX_OFFSET = 0.05  # m: the most ``options["offset"]`` may move the workpiece per axis (it stays on the table)
 PATH_TOLERANCE = 0.0025  # m: glue farther than this from the path is off the path
 FRONT_STEP = 0.01  # m: the most the glue front can advance in one control step
 END_MARGIN = 0.005  # m: the ends of the path excluded from the process force and bead statistics
@@ -250,14 +253,13 @@ class GlueTask(Task):
 
     tool = GLUE_DISPENSER
     max_episode_seconds = 20.0
+    reset_options = ("offset",)
 
     def __init__(self, workpiece: str = "pcb", process_force: float = 5.0) -> None:
         if workpiece not in WORKPIECES:
             raise ValueError(f"workpiece must be one of {WORKPIECES}, got {workpiece!r}")
-        if not (np.isfinite(process_force) and 0.0 < process_force <= 20.0):
-            raise ValueError(f"process_force must be in (0, 20] N, got {process_force}")
+        self.process_force = check_real("process_force", process_force, 0.0, 20.0, low_open=True, unit="N")
         self.workpiece = workpiece
-        self.process_force = float(process_force)
         self._vertices = PCB_PATH if workpiece == "pcb" else MEMBRANE_PATH
         self._table = MEMBRANE.table() if workpiece == "membrane" else None
         self.offset = np.zeros(2)
@@ -356,7 +358,9 @@ class GlueTask(Task):
     def reset(self, model, data, rng, options):
         offset = options.get("offset")
         drawn = rng.uniform(-OFFSET_RANGE, OFFSET_RANGE, 2)
-        self.offset = np.asarray(drawn if offset is None else offset, dtype=float).reshape(2)
+        if offset is not None:
+            offset = check_vector("options['offset']", offset, 2, MAX_OFFSET, unit="m")
+        self.offset = drawn if offset is None else offset
         self._origin = np.asarray(CENTER) + self.offset
         for body, pos0 in zip(self._bodies, self._body_pos0, strict=True):
             model.body_pos[body] = pos0 + np.r_[self.offset, 0.0]
@@ -402,7 +406,7 @@ class GlueTask(Task):
         edges = np.clip(np.arange(i0, i1 + 2) * BIN, lo, hi)
         self._glue[i0 : i1 + 1] += dt * np.diff(edges) / (hi - lo)
 
-    def step(self, state: StepState) -> tuple[float, bool, dict[str, Any]]:
+    def after_step(self, state: StepState) -> tuple[float, bool, dict[str, Any]]:
         dt, f_set = state.dt, self.process_force
         self._t += dt
         in_contact, force, centroid = self.true_contact(state.data)

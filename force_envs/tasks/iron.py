@@ -55,10 +55,10 @@ garment height over the path start (+-5 mm in x and y), so the start pose does n
 Reward (per control step): 10 * (pressed fraction gained; negative when wrinkling) + 5 * (progress gained)
 - 0.05 * min(path error / 20 mm, 1).
 
-Episode end: terminated when progress >= 0.99 (the S has been ironed to its end: progress is the ironed arc length
-/ path length, advancing only in contact with the garment within 10 mm of the path and by at most 10 mm a step, so
-touching the end of the S does not complete it); truncated at ``max_episode_seconds`` (20 s) or on physics
-divergence.
+Episode end: terminated when progress >= 0.99 (the S has been ironed to its end: progress is the ironed arc length /
+path length, advancing only in contact with the garment within 10 mm of the path and by at most 10 mm a step, so
+touching the end of the S does not complete it); truncated at ``max_episode_seconds`` (20 s), on physics divergence
+or on a protective stop (the true force on the tool above ``max_contact_force`` = 150 N; the teacher peaks at 20 N).
 
 Metrics (``info`` at the episode end; path and force figures over the steps from the first garment contact on):
 ``pressed_fraction`` (fraction of garment cells pressed), ``progress``, ``path_error`` (mean horizontal distance (m)
@@ -104,13 +104,13 @@ Version history: v0 (this file) initial.
 from __future__ import annotations
 
 import math
-import numbers
 from typing import Any
 
 import mujoco
 import numpy as np
 from gymnasium import spaces
 
+from force_envs.checks import check_real
 from force_envs.control.command import ImpedanceCommand
 from force_envs.reference import DemoReference, ReproductionLog, reference_from_options
 from force_envs.sim.contact import (
@@ -256,13 +256,12 @@ class IronTask(Task):
     """See the module docstring. Keyword: ``table_offset`` (m, default 0; ``None``: no board)."""
 
     tool = IRON
+    reset_options = ("reference",)
     max_episode_seconds = 20.0
 
     def __init__(self, table_offset: float | None = 0.0) -> None:
         if table_offset is not None:
-            if not isinstance(table_offset, numbers.Real) or not OFFSET_RANGE[0] <= table_offset <= OFFSET_RANGE[1]:
-                raise ValueError(f"table_offset must be None or a number in {OFFSET_RANGE} m, got {table_offset!r}")
-            table_offset = float(table_offset)
+            table_offset = check_real("table_offset (or None: no board)", table_offset, *OFFSET_RANGE, unit="m")
         self.table_offset = table_offset
         self.has_board = table_offset is not None
         #: Actual height (m) of the surface below the iron: garment top, or the table without a board.
@@ -378,7 +377,7 @@ class IronTask(Task):
         self.pressed[under] = np.clip(self.pressed[under] + direction * state.dt / PRESS_TIME, 0.0, 1.0)
         self._pressed_fraction = float(np.count_nonzero(self.pressed >= 1.0)) / len(self.pressed)
 
-    def step(self, state: StepState) -> tuple[float, bool, dict[str, Any]]:
+    def after_step(self, state: StepState) -> tuple[float, bool, dict[str, Any]]:
         in_contact, force = self.true_contact(state.data)
         self._force = force
         s, err = self.project(state.tcp_pos[:2])

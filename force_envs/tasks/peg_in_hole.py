@@ -39,7 +39,7 @@ the block is tilted about its mouth by theta_x, theta_y ~ U[-20, 20] deg (the pa
 between peg and hole). The robot starts 30 mm above the nominal mouth with the peg vertical, so the errors are
 exactly those. The hole rather than the peg is tilted so that the error stays hidden: a tilted start pose would be
 readable from ``tcp_quat`` against a hole known to be vertical.
-``reset(options={"hole_offset": (dx, dy) m, "hole_tilt": (tx, ty) deg})`` sets them.
+``reset(options={"hole_offset": (dx, dy) m, "hole_tilt": (tx, ty) deg})`` sets them (within +-30 mm and +-30 deg).
 
 Observation: the base env's keys (see :mod:`force_envs.env`; torque M = ``wrench[3:]``, angular velocity omega =
 ``tcp_angvel``, the quantities seed 000 sec. 4.2.1 records) plus
@@ -60,7 +60,9 @@ distance from the hole axis / 10 mm, 1) - 0.05 * max(|F| - 30 N, 0) / 30 N (exce
 success. Progress counts only while the tip is inside the hole radius.
 
 Episode end: terminated on success (the peg tip at least :data:`INSERTED_DEPTH` = 27 mm, 90 % of the depth, below
-the mouth along the hole axis and inside the hole); truncated at ``max_episode_seconds`` (30 s) or on divergence.
+the mouth along the hole axis and inside the hole); truncated at ``max_episode_seconds`` (30 s), on physics
+divergence or on a protective stop (the true force on the tool above ``max_contact_force`` = 150 N; the teacher
+peaks at 25 N).
 
 ``info`` per step: ``is_success``, ``insertion_depth`` (m), ``tip_lateral`` (m, from the hole axis),
 ``contact_force_true`` (N, norm of the net contact force between tool and block, MuJoCo contact sensor). At the
@@ -84,6 +86,7 @@ import mujoco
 import numpy as np
 from gymnasium import spaces
 
+from force_envs.checks import check_real, check_vector
 from force_envs.sim.contact import (
     BIT_ARM,
     BIT_TOOL,
@@ -99,6 +102,8 @@ from force_envs.task import StepState, Task
 
 HOLE_DEPTH = 0.030
 HOLE_NOMINAL_POS = (0.45, 0.10, 0.10)
+MAX_HOLE_OFFSET = 0.03  # m: the most ``options["hole_offset"]`` may move the mouth per axis (the peg starts above it)
+MAX_TILT_DEG = 30.0  # deg: the largest tilt ``tilt_error`` and ``options["hole_tilt"]`` may give
 N_WALLS = 8
 WALL_THICKNESS = 0.020
 PEG_LENGTH = 0.060
@@ -189,6 +194,7 @@ class PegInHoleTask(Task):
     """See the module docstring."""
 
     max_episode_seconds = 30.0
+    reset_options = ("hole_offset", "hole_tilt")
 
     def __init__(
         self,
@@ -197,14 +203,11 @@ class PegInHoleTask(Task):
         position_error: float = 0.006,
         tilt_error: float = 20.0,
     ) -> None:
-        if fit not in FITS:
+        if not isinstance(fit, str) or fit not in FITS:
             raise ValueError(f"fit must be one of {sorted(FITS)}, got {fit!r}")
-        if not clearance_scale > 0:
-            raise ValueError(f"clearance_scale must be > 0, got {clearance_scale}")
-        if not 0 <= position_error <= 0.012:
-            raise ValueError(f"position_error must be in [0, 0.012] m, got {position_error}")
-        if not 0 <= tilt_error <= 30:
-            raise ValueError(f"tilt_error must be in [0, 30] degrees, got {tilt_error}")
+        clearance_scale = check_real("clearance_scale", clearance_scale, 0.0, low_open=True)
+        position_error = check_real("position_error", position_error, 0.0, 0.012, unit="m")
+        tilt_error = check_real("tilt_error", tilt_error, 0.0, MAX_TILT_DEG, unit="deg")
         self.fit_name = fit
         self.fit = FITS[fit]
         self.clearance = self.fit.mean_clearance * clearance_scale
@@ -277,9 +280,9 @@ class PegInHoleTask(Task):
         offset = rng.uniform(-self.position_error, self.position_error, 2)
         tilt = rng.uniform(-self.tilt_error, self.tilt_error, 2)
         if "hole_offset" in options:
-            offset = np.asarray(options["hole_offset"], dtype=float).reshape(2)
+            offset = check_vector("options['hole_offset']", options["hole_offset"], 2, MAX_HOLE_OFFSET, unit="m")
         if "hole_tilt" in options:
-            tilt = np.deg2rad(np.asarray(options["hole_tilt"], dtype=float).reshape(2))
+            tilt = np.deg2rad(check_vector("options['hole_tilt']", options["hole_tilt"], 2, MAX_TILT_DEG, unit="deg"))
         self.hole_pos = self._nominal + np.r_[offset, 0.0]
         self.hole_quat = quat_mul(rotvec_to_quat(np.array([tilt[0], 0.0, 0.0])), rotvec_to_quat(np.r_[0.0, tilt[1], 0]))
         self.axis = quat_to_mat(self.hole_quat)[:, 2]
@@ -318,7 +321,7 @@ class PegInHoleTask(Task):
         f = data.sensordata[self._contact_adr + 1 : self._contact_adr + 4]
         return float(np.sqrt(f @ f))
 
-    def step(self, state: StepState) -> tuple[float, bool, dict[str, Any]]:
+    def after_step(self, state: StepState) -> tuple[float, bool, dict[str, Any]]:
         depth, lateral = self.insertion(state.data)
         force = self.true_contact_force(state.data)
         inside = lateral < self.hole_radius

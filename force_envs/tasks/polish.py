@@ -28,7 +28,8 @@ Reward (per control step, dense): 20 * (progress gained) + 0.1 * in_contact * (1
 - 0.1 * min(path error / 10 mm, 1), with F_n the true normal contact force. Terms use hidden state, as rewards may.
 
 Episode end: terminated when progress >= 0.98 (the pad has polished to the end of the path); truncated at
-``max_episode_seconds`` (12 s) or on physics divergence.
+``max_episode_seconds`` (12 s), on physics divergence or on a protective stop (the true force on the tool above
+``max_contact_force`` = 150 N; the teacher peaks at 18 N).
 
 Metrics (``info`` at the episode end; over the contact phase, from the first contact to the end):
 ``force_in_band`` fraction of steps with |F_n - F*(x)| <= 1.5 N (the worker's tolerance); ``force_rmse`` (N);
@@ -49,6 +50,7 @@ import mujoco
 import numpy as np
 from gymnasium import spaces
 
+from force_envs.checks import check_real
 from force_envs.sim.contact import add_net_contact_sensor, read_net_contact
 from force_envs.sim.heightfield import Workpiece
 from force_envs.sim.polyline import Polyline
@@ -117,8 +119,11 @@ class PolishTask(Task):
 
     tool = POLISHING_HEAD
     max_episode_seconds = 12.0
+    reset_options = ("path_angle",)
 
     def __init__(self, workpiece: Workpiece = WORKPIECE) -> None:
+        if not isinstance(workpiece, Workpiece):
+            raise TypeError(f"workpiece must be a force_envs.sim.heightfield.Workpiece, got {workpiece!r}")
         self.workpiece = workpiece
         self._surface = workpiece.table()
         self.path_angle = 0.0
@@ -162,7 +167,8 @@ class PolishTask(Task):
 
     def reset(self, model, data, rng, options):
         angle = options.get("path_angle")
-        self.path_angle = float(rng.uniform(0.0, 360.0) if angle is None else angle) % 360.0
+        angle = rng.uniform(0.0, 360.0) if angle is None else check_real("options['path_angle']", angle, unit="deg")
+        self.path_angle = float(angle) % 360.0
         self._points, self._normals = self.path(self.path_angle)
         self._path = Polyline(self._points)
         self.length = self._path.length
@@ -197,7 +203,7 @@ class PolishTask(Task):
         """(in contact, net contact force on the tool (N, world), contact centroid (m)) from the simulator."""
         return read_net_contact(data, self._contact_adr)
 
-    def step(self, state: StepState) -> tuple[float, bool, dict[str, Any]]:
+    def after_step(self, state: StepState) -> tuple[float, bool, dict[str, Any]]:
         in_contact, force, centroid = self.true_contact(state.data)
         point = centroid if in_contact else state.tcp_pos
         s, err = self.project(point)
