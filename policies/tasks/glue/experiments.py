@@ -25,8 +25,8 @@ never sees them:
 * ``success_rate``: the env's ``is_success`` (path glued and retracted, coverage >= 0.9, force RMSE <= 1 N, impact
   <= 10 N, no component touched); ``execution_time_s``: episode length.
 
-The sweep runs the PCB at :data:`SWEEP_SPEEDS` goal-modulation speeds (3 episodes each; the policy's default
-speed is the ``pcb`` row itself) (impact force against execution time, the
+The sweep runs the PCB at :data:`SWEEP_SPEEDS` goal-modulation speeds (:data:`SWEEP_EPISODES` episodes each; the
+policy's default speed is the ``pcb`` row itself) (impact force against execution time, the
 trade-off of sec. 4.4.1), plotted to ``glue_modulation_sweep.png`` and stored in the ``pcb`` row as
 ``"modulation_sweep"``.
 """
@@ -57,6 +57,8 @@ EDGE_ZONE = 0.01
 MIN_CONTACT_FORCE = 0.05
 #: m the PCB is moved in ``pcb_moved``.
 MOVE = 0.01
+#: Seeded executions per row and per sweep speed (the issue's protocol: 10 per row), and with ``--quick``.
+EPISODES, SWEEP_EPISODES, QUICK_EPISODES, QUICK_SWEEP_EPISODES = 10, 3, 2, 1
 #: Every row's ``gym.make`` keywords: each seeded execution draws the Jaco's joint armature and friction (with the
 #: workpiece where it was taught and an ideal sensor nothing else would differ between the seeds).
 EVALUATION_KWARGS = {"randomize_joints": True}
@@ -195,8 +197,8 @@ def _plot(path: Any, sweep: list[dict[str, float]]) -> None:
 
 def run_execution(context: Context) -> list[Row]:
     """The ``glue_execution`` experiment (module docstring)."""
-    episodes = 2 if context.quick else 10
-    sweep_episodes = 1 if context.quick else 3
+    episodes = QUICK_EPISODES if context.quick else EPISODES
+    sweep_episodes = QUICK_SWEEP_EPISODES if context.quick else SWEEP_EPISODES
     seeds = [context.seed + i for i in range(episodes)]
     rows: list[Row] = []
     sweep: list[dict[str, float]] = []
