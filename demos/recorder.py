@@ -14,21 +14,32 @@ teacher's 50 kN/m replay did. Ground-truth fields such as
 ``contact_force_true`` never reach the file.
 
 :func:`write_dataset` builds the dataset in a temporary folder next to the destination and renames it into place,
-so an interrupted recording leaves no partial dataset behind.
+so an interrupted recording leaves no partial dataset behind; it refuses to replace an existing dataset unless
+``overwrite=True``. The env's ``gym.make`` keywords (robot, action mode and rate, the task variant) are stored with
+the dataset (Minari's ``env_spec``): :func:`recorded_keywords` reads them back, and :func:`load_dataset` checks the
+ones a caller expects, so a fit cannot mix up datasets of different robots or variants. :func:`load_dataset` reads
+every episode once when it opens a dataset and fails there, with the path and the reason, on a broken one.
+Files and folders are created with the user's umask.
 """
 
 from __future__ import annotations
 
+import dataclasses
+import importlib
+import inspect
+import json
 import os
 import shutil
 import tempfile
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from contextlib import contextmanager
 from pathlib import Path
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
 
+from force_envs import TASKS, ForceEnv
 from force_envs.control.action_modes import DeltaPose, VariableImpedance
 
 
@@ -160,7 +171,8 @@ def write_dataset(
 ):
     """Record what ``run_episodes(wrapped_env)`` does on ``env`` into Minari dataset ``dataset_id`` under ``root``.
 
-    Returns the loaded :class:`minari.MinariDataset`. ``root`` works like ``MINARI_DATASETS_PATH``.
+    Returns the loaded :class:`minari.MinariDataset`. ``root`` works like ``MINARI_DATASETS_PATH``. An existing
+    dataset ``dataset_id`` raises ``FileExistsError`` before anything is recorded, unless ``overwrite``.
     """
     import minari
 
@@ -168,13 +180,16 @@ def write_dataset(
     root.mkdir(parents=True, exist_ok=True)
     final = root / dataset_id
     if final.exists() and not overwrite:
-        raise FileExistsError(f"dataset {dataset_id} already exists in {root}; pass overwrite=True to replace it")
+        raise FileExistsError(
+            f"dataset {dataset_id} already exists under {root}; pass overwrite=True "
+            "(scripts/record_demos.py --overwrite) to replace it, or record to another folder"
+        )
     log = EpisodeLog(RobotLogWrapper(env))
     run_episodes(log)
     buffers = log.buffers()
     if not buffers:
         raise ValueError("no complete episode was recorded")
-    tmp_root = Path(tempfile.mkdtemp(prefix=".recording-", dir=root))
+    tmp_root = Path(tempfile.mkdtemp(prefix=".recording-", dir=root))  # mode 0700; only its content is kept
     try:
         with _datasets_root(tmp_root):
             minari.create_dataset_from_buffers(
@@ -197,15 +212,95 @@ def write_dataset(
     return load_dataset(dataset_id, root)
 
 
-def load_dataset(dataset_id: str, root: str | os.PathLike[str]):
-    """``minari.load_dataset`` with ``root`` as the datasets folder; a clear error if it is missing or broken."""
+def load_dataset(dataset_id: str, root: str | os.PathLike[str], expect: Mapping[str, Any] | None = None):
+    """``minari.load_dataset`` with ``root`` as the datasets folder, checked before any work is done on it.
+
+    Raises ``FileNotFoundError`` when it is missing and ``ValueError`` naming the dataset's folder and the reason
+    when it is unreadable (truncated or garbage files), empty, or its episodes do not match its spaces (keys,
+    shapes, finite actions). ``expect``: ``gym.make`` keywords the dataset must have been recorded with (e.g.
+    ``{"robot": "jaco", "fit": "peg1_hole1"}``; unset keywords count at their defaults, see
+    :func:`recorded_keywords`); a mismatch raises ``ValueError``.
+    """
     import minari
 
     root = Path(root).resolve()  # minari mis-joins relative dataset folders
-    if not (root / dataset_id).is_dir():
+    folder = root / dataset_id
+    if not folder.is_dir():
         raise FileNotFoundError(f"no dataset {dataset_id} under {root}; record it with scripts/record_demos.py")
     with _datasets_root(root):
         try:
-            return minari.load_dataset(dataset_id)
+            ds = minari.load_dataset(dataset_id)
         except Exception as exc:  # minari raises several types for corrupt folders
-            raise ValueError(f"dataset {dataset_id} under {root} is unreadable: {exc}") from exc
+            raise ValueError(f"dataset {dataset_id} at {folder} is unreadable: {exc}") from exc
+    _check_episodes(ds, folder)
+    if expect:
+        _check_keywords(ds, folder, expect)
+    return ds
+
+
+def _check_episodes(ds, folder: Path) -> None:
+    """Read every episode once; ``ValueError`` naming ``folder`` and the first fault."""
+    if ds.total_episodes < 1:
+        raise ValueError(f"dataset at {folder} holds no episode")
+    obs_spaces, act_shape = ds.observation_space.spaces, ds.action_space.shape
+    episodes, steps = iter(ds.iterate_episodes()), 0
+    for i in range(ds.total_episodes):
+        try:
+            ep = next(episodes)
+        except Exception as exc:  # h5py raises OSError, KeyError, ValueError, ... on truncated or garbage files
+            raise ValueError(f"dataset at {folder} is unreadable at episode {i}: {type(exc).__name__}: {exc}") from exc
+        n = len(ep.actions)
+        if set(ep.observations) != set(obs_spaces):
+            raise ValueError(
+                f"dataset at {folder}: episode {i} has observation keys {sorted(ep.observations)}, "
+                f"its observation space {sorted(obs_spaces)}"
+            )
+        shapes = {k: (n + 1, *space.shape) for k, space in obs_spaces.items()}
+        bad = [k for k, shape in shapes.items() if ep.observations[k].shape != shape]
+        if n < 1 or ep.actions.shape != (n, *act_shape) or bad:
+            raise ValueError(
+                f"dataset at {folder}: episode {i} has {n} actions of shape {ep.actions.shape[1:]} (space "
+                f"{act_shape}) and observations {[(k, ep.observations[k].shape) for k in bad]} (expected {n + 1} rows "
+                "of the space's shape)"
+            )
+        if not np.isfinite(ep.actions).all():
+            raise ValueError(f"dataset at {folder}: episode {i} has non-finite actions")
+        steps += n
+    if steps != ds.total_steps:
+        raise ValueError(f"dataset at {folder}: its episodes hold {steps} steps, its metadata {ds.total_steps}")
+
+
+def recorded_keywords(ds) -> dict[str, Any]:
+    """The ``gym.make`` keywords dataset ``ds``'s env was made with, every unset one at its default (JSON types:
+    lists for tuples, dicts for dataclasses such as ``FTNoise``)."""
+    spec = ds.spec.env_spec
+    name = spec.id.removeprefix("force_envs/").removesuffix("-v0")
+    if name not in TASKS:
+        raise ValueError(f"dataset {ds.spec.dataset_id} was not recorded on a force_envs env (env id {spec.id!r})")
+    module, cls = TASKS[name].split(":")
+    defaults: dict[str, Any] = {}
+    for fn in (ForceEnv.__init__, getattr(importlib.import_module(module), cls).__init__):
+        params = inspect.signature(fn).parameters.values()
+        defaults.update({p.name: p.default for p in params if p.default is not inspect.Parameter.empty})
+    return _plain({**defaults, **spec.kwargs})
+
+
+def _plain(value: Any) -> Any:
+    """``value`` as JSON stores it (tuples -> lists, dataclasses -> dicts), so stored and given values compare."""
+    if dataclasses.is_dataclass(value) and not isinstance(value, type):
+        value = dataclasses.asdict(value)
+    return json.loads(json.dumps(value, default=repr))
+
+
+def _check_keywords(ds, folder: Path, expect: Mapping[str, Any]) -> None:
+    recorded = recorded_keywords(ds)
+    unknown = sorted(set(expect) - set(recorded))
+    if unknown:
+        raise ValueError(f"expect: {unknown} are not keywords of {ds.spec.env_spec.id}; they are {sorted(recorded)}")
+    wrong = {k: recorded[k] for k, v in expect.items() if recorded[k] != _plain(v)}
+    if wrong:
+        asked = {k: _plain(expect[k]) for k in wrong}
+        raise ValueError(
+            f"dataset at {folder} was recorded with {wrong}, not {asked}; record it again (with these keywords) or "
+            "load the matching one"
+        )
