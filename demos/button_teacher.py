@@ -34,6 +34,7 @@ import numpy as np
 
 from demos.person import HandParams, Variability, hand_wrench, smooth_noise, speed_profile
 from demos.teachers import Recording
+from force_envs.stepping import step_until_done
 from force_envs.tasks.button import TOOL_QUAT
 
 #: Seed 003 sec. IV: the FRI loop and the recording ran at 100 Hz.
@@ -122,11 +123,7 @@ def demonstrate(
     start = obs["tcp_pos"].copy()
     hover = cap + np.array([0.0, 0.0, params.hover])
     person.goal = start.copy()
-    for k in range(n):
-        action = _act(params, person, obs, k, dt, start, hover, cap)
-        obs, _, terminated, truncated, info = env.step(action)
-        if terminated or truncated:
-            break
+    _, info, _ = step_until_done(env, lambda k, o: _act(params, person, o, k, dt, start, hover, cap), obs)
     return info
 
 

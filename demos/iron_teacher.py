@@ -44,8 +44,8 @@ import numpy as np
 
 from demos.person import HandParams, Variability, hand_wrench, smooth_noise, speed_profile
 from demos.teachers import Recording
-from force_envs.control.command import impedance_action
-from force_envs.control.command import ImpedanceCommand
+from force_envs.control.command import ImpedanceCommand, impedance_action
+from force_envs.stepping import step_until_done
 from force_envs.tasks.iron import IRON_QUAT, PATH_LENGTH, s_path
 
 #: Teaching and replay rate (Hz); seed 001 gives none, we use the package's 125 Hz.
@@ -252,11 +252,8 @@ def record(
             targets, velocity, pressing = replay_plan(obs["tcp_pos"], mean_stroke(strokes), params, dt)
             force = haptic_force(np.random.default_rng([s, N_POSITION_DEMOS]), params, velocity, pressing, dt)
             actions = replay_actions(targets, force)
-            info: dict = {}
-            for action in itertools.chain(actions, itertools.repeat(actions[-1])):  # hold until the episode ends
-                _, _, terminated, truncated, info = recording_env.step(action)
-                if terminated or truncated:
-                    break
+            hold = itertools.chain(actions, itertools.repeat(actions[-1]))  # hold the last command until the end
+            _, info, _ = step_until_done(recording_env, hold)
             successes.append(bool(info.get("is_success", False)))
 
     return Recording(run, rep, successes)

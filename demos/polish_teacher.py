@@ -22,9 +22,9 @@ import numpy as np
 
 from demos.person import HandParams, Variability, hand_wrench, smooth_noise, speed_profile
 from demos.teachers import Recording
-from force_envs.control.command import impedance_action
-from force_envs.control.command import ImpedanceCommand
+from force_envs.control.command import ImpedanceCommand, impedance_action
 from force_envs.sim.rotations import quat_to_mat
+from force_envs.stepping import step_until_done
 from force_envs.tasks.polish import sensed_normal_force, tool_quat
 
 #: Teaching and replay rate (Hz): seed 000 records at 125 Hz.
@@ -185,11 +185,7 @@ def record_polish_demos(
                 s = seed + 1000 * ai + j
                 taught = teach(kin, np.random.default_rng(s), params, seed=s, path_angle=angle)
                 recording_env.reset(seed=s, options={"path_angle": angle})
-                info: dict = {}
-                for action in replay_actions(taught):
-                    _, _, terminated, truncated, info = recording_env.step(action)
-                    if terminated or truncated:
-                        break
+                _, info, _ = step_until_done(recording_env, replay_actions(taught))
                 successes.append(bool(info.get("is_success", False)))
 
     return Recording(run, rep, successes)

@@ -26,6 +26,8 @@ from typing import Any, Protocol, runtime_checkable
 import gymnasium as gym
 import numpy as np
 
+from force_envs.stepping import step_until_done
+
 Observation = Mapping[str, np.ndarray]
 
 
@@ -93,15 +95,18 @@ def rollout(
     obs, _ = env.reset(seed=seed, options=None if options is None else dict(options))
     if callable(getattr(policy, "reset", None)):
         policy.reset(seed)
-    state, start, steps, trace = None, True, 0, []
-    while True:
-        action, state = policy.predict(public_observation(obs), state=state, episode_start=start)
-        start = False
-        obs, _, terminated, truncated, info = env.step(action)
-        steps += 1
-        if on_step is not None:
-            item = on_step(obs, info)
-            if item is not None:
-                trace.append(item)
-        if terminated or truncated:
-            return Episode(dict(info), steps, trace)
+    trace: list[Any] = []
+    state: Any = None
+
+    def act(k: int, observation: Observation) -> np.ndarray:
+        nonlocal state
+        action, state = policy.predict(public_observation(observation), state=state, episode_start=k == 0)
+        return action
+
+    def log(observation: Observation, info: dict[str, Any]) -> None:
+        item = on_step(observation, info)
+        if item is not None:
+            trace.append(item)
+
+    _, info, steps = step_until_done(env, act, obs, None if on_step is None else log)
+    return Episode(dict(info), steps, trace)

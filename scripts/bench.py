@@ -180,12 +180,13 @@ def bench_polish(robot: str, control_hz: float, steps: int) -> dict:
 
 
 def main(argv: list[str] | None = None) -> dict:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--task", choices=sorted(TEACHERS), default="polish")
-    parser.add_argument("--section", choices=("env", "lfd"), default="env")
+    parser = argparse.ArgumentParser(prog="force-envs bench", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--task", choices=sorted(TEACHERS), default="polish", help="task whose env is timed")
+    parser.add_argument("--section", choices=("env", "lfd"), default="env",
+                        help="env: the env's speed; lfd: per-step and fit times of the LfD models")
     parser.add_argument("--steps", type=int, default=2000, help="polish: env steps per row")
     parser.add_argument("--episodes", type=int, default=2, help="other tasks: teacher demonstrations per robot")
-    parser.add_argument("--json", default=None)
+    parser.add_argument("--json", default=None, help="write the figures (README 'Result files' contract) here")
     args = parser.parse_args(argv)
     if args.section == "lfd":
         from scripts.lfd_timings import lfd_timings
