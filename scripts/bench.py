@@ -180,7 +180,8 @@ def bench_polish(robot: str, control_hz: float, steps: int) -> dict:
 
 
 def main(argv: list[str] | None = None) -> dict:
-    parser = argparse.ArgumentParser(prog="force-envs bench", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = argparse.ArgumentParser(prog="force-envs bench", description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--task", choices=sorted(TEACHERS), default="polish", help="task whose env is timed")
     parser.add_argument("--section", choices=("env", "lfd"), default="env",
                         help="env: the env's speed; lfd: per-step and fit times of the LfD models")
