@@ -30,7 +30,8 @@ BIC_CANDIDATES = (5, 10, 15)
 
 @dataclass(frozen=True)
 class Condition:
-    """One reproduction condition of seed 003 sec. IV-B and its Table II figures."""
+    """One reproduction condition of seed 003 sec. IV-B and its Table II figures (the paper's text adds that
+    Conditions 1 and 2 failed to push the button; Table II prints no success rate, so ``paper`` has none)."""
 
     name: str
     description: str
@@ -47,7 +48,7 @@ CONDITIONS = (
         False,
         False,
         (),
-        {"rmse_pos_m": 0.015, "rmse_rot_deg": 0.543, "rmse_force_n": 10.769, "success_rate": 0.0},
+        {"rmse_pos_m": 0.015, "rmse_rot_deg": 0.543, "rmse_force_n": 10.769},
     ),
     Condition(
         "condition_2",
@@ -55,7 +56,7 @@ CONDITIONS = (
         True,
         False,
         (),
-        {"rmse_pos_m": 0.015, "rmse_rot_deg": 0.555, "rmse_force_n": 8.301, "success_rate": 0.0},
+        {"rmse_pos_m": 0.015, "rmse_rot_deg": 0.555, "rmse_force_n": 8.301},
     ),
     Condition(
         "condition_3",
