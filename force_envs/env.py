@@ -357,12 +357,14 @@ class ForceEnv(gym.Env):
         """MuJoCo warned in a substep, or the TCP left the plausible region (module docstring); NaN counts."""
         if self._divergence_count() > self._warnings:
             return True
-        p, v, w = state.tcp_pos, state.tcp_linvel, state.tcp_angvel
+        px, py, pz = state.tcp_pos.tolist()  # Python floats: several times faster than numpy on 3-vectors
+        vx, vy, vz = state.tcp_linvel.tolist()
+        wx, wy, wz = state.tcp_angvel.tolist()
         return not (
-            v @ v <= MAX_TCP_SPEED**2
-            and w @ w <= MAX_TCP_ANGULAR_SPEED**2
-            and p @ p <= MAX_TCP_DISTANCE**2
-            and p[2] >= TABLE_TOP_Z - MAX_TABLE_PENETRATION
+            vx * vx + vy * vy + vz * vz <= MAX_TCP_SPEED**2
+            and wx * wx + wy * wy + wz * wz <= MAX_TCP_ANGULAR_SPEED**2
+            and px * px + py * py + pz * pz <= MAX_TCP_DISTANCE**2
+            and pz >= TABLE_TOP_Z - MAX_TABLE_PENETRATION
         )
 
     # ------------------------------------------------------------------------------------------------------------

@@ -22,6 +22,7 @@ Range: each channel of the raw sample saturates at the sensor's measuring range 
 
 from __future__ import annotations
 
+import operator
 from dataclasses import dataclass, fields
 from typing import Any
 
@@ -128,7 +129,7 @@ class FTSensor:
 
     def _saturate(self, sample: np.ndarray) -> np.ndarray:
         """Clip ``sample`` (6,) in place to the range and set :attr:`saturated`; in range nothing changes."""
-        self.saturated = any(abs(v) >= r for v, r in zip(sample.tolist(), self._range_list, strict=True))
+        self.saturated = any(map(operator.ge, map(abs, sample.tolist()), self._range_list))
         if self.saturated:
             np.minimum(np.maximum(sample, self._neg_range, out=sample), self._range, out=sample)
         return sample
@@ -141,8 +142,9 @@ class FTSensor:
         weight of the limit.
         """
         f = data.sensordata[self._force]
+        fx, fy, fz = f.tolist()
         margin = limit - self._weight_norm
-        if margin > 0 and f @ f <= margin * margin:
+        if margin > 0 and fx * fx + fy * fy + fz * fz <= margin * margin:
             return False
         ext = data.site_xmat[self._site].reshape(3, 3) @ f + self._weight  # = -F_ext
         return bool(ext @ ext > limit * limit)
