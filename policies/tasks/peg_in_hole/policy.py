@@ -27,23 +27,30 @@ Choices where the paper is silent or does not transfer (deliberate):
 * Sign convention. ``M`` is the external torque the block exerts on the peg about its tip (seed 000 eq. 8 moved to
   {E}, :func:`policies.tasks.peg_in_hole.data.tip_torque`), and the peg turns *with* it (yields), in both phases.
   The paper writes phase 3 as ``-3 Sigma_B sign(M)`` and phase 4 as ``+sign(M)``: the two only agree if phase 3's
-  ``M`` is the reaction torque the sensor feels, which is how we read it (turning against the external torque
-  drives the peg further into misalignment).
+  ``M`` is the reaction torque the sensor feels, which is how we read it (the teacher's person, too, aligns the
+  peg by yielding to the external torque, :mod:`demos.peg_teacher`).
+* ``M`` is low-pass filtered (first order, ``torque_filter_time`` = 50 ms, like the person's perception) before
+  the phase-3 threshold and the controllers read it. With the raw 125 Hz torque, ``sign(M)`` flipped every control
+  step on the Jaco: a period-2 limit cycle rocking the peg between the walls (+-11 N across) that left it stuck
+  15 deg misaligned 4.6 mm deep (seed 100 of the tests' trace, 30 s); filtered, the same start inserts in 12 s.
 * ``Sigma_B = [0.1, 0.1]`` is read as the diagonal of B's covariance (the paper's symbol), so B's standard
   deviation is 0.32 rad/s; phase 3 turns at ``3 * 0.1 = 0.3`` rad/s per axis.
 * ``alpha``: the insertion depth is not observed; the policy estimates it from the TCP height below the nominal
   mouth height (the fixture's drawing, ``hole_nominal_pos``) along the peg axis, divided by the nominal depth
   (``hole_nominal_size[1]``), clipped to [0, 1]. The mount's compression (a few mm) is ignored.
-* Force control. Seed 000's UR is position controlled: ``X_c = X_d + K_p dF + k_i int dF dt`` with ``K_p^a =
-  diag(5, 5, 8) 1e-5`` m/N and ``k_i^a = diag(2, 2, 3) 1e-5`` m/N per 8 ms step. Our arm is torque controlled
-  through an impedance, so the vertical force is exact by construction: zero vertical stiffness and a
-  feed-forward ``F_z^0`` down (its value is learned: the demonstrations' mean axial push, the paper gives none).
-  Across, ``X_d`` is where the hole was found and the lateral target is ``X_d + K_p F + k_i sum F dt`` with the
-  paper's gains (``k_i`` per second: 2e-5 / 0.008 = 2.5e-3 m/(N s)) on a 1000 N/m lateral servo, ``F`` the external
-  force on the peg (the peg yields to it, which diminishes it), the target kept within ``max_lead`` of the TCP by
-  clamping the integral (anti-windup).
+* Force control, in the end-effector frame {E} (the peg's; eq. 8 gives the wrench there). Seed 000's UR is
+  position controlled: ``X_c = X_d + K_p dF + k_i int dF dt`` with ``K_p^a = diag(5, 5, 8) 1e-5`` m/N and ``k_i^a
+  = diag(2, 2, 3) 1e-5`` m/N per 8 ms step. Our arm is torque controlled through an impedance, so the axial force
+  is exact by construction: zero stiffness along the peg and a feed-forward ``F_z^0`` along it (its value is
+  learned: the demonstrations' mean axial push; the paper prints none). Across the peg, ``X_d`` is where the hole
+  was found and the target is ``X_d + K_p F + k_i sum F dt`` with the paper's x/y gains (``k_i`` per second: 2e-5 /
+  0.008 = 2.5e-3 m/(N s)) on a 1000 N/m servo in the peg frame, ``F`` the external force on the peg (the peg
+  yields to it, which diminishes it), the target kept within ``max_lead`` (2 mm) of the TCP by clamping the
+  integral (anti-windup). Pushing straight down the base z axis instead (the paper's hole is upright, ours is
+  tilted to hide the error) left the same seed-100 start wedged with 11 N across.
 * Orientation servo: the integrated target is held by a 30 N m/rad rotational spring (as the teachers' free-drive)
-  and kept within ``max_angular_lead`` of the TCP orientation (a jammed peg would wind the target up).
+  and kept within ``max_angular_lead`` (1 rad, a safety bound only; with the unfiltered torque 0.15 and 1 rad
+  left the start above equally stuck) of the TCP orientation.
 * If the peg leaves the hole in phases 3-4 (the TCP more than ``retry_height`` above the nominal mouth, or deeper
   than the hole's nominal depth: it slid off the block) the policy lifts it above the mouth and searches again, as
   the teacher's person hands back to the robot program.
