@@ -142,16 +142,19 @@ def execution(
     path: Path,
 ) -> str:
     """Fig. 9: TCP position (mm) and sensed force (N) over time, a dashed line where each skill ended (the HE
-    contacts among them)."""
+    contacts among them; the last at the episode's end when it ended inside a skill, as at a successful release)."""
     fig, (ax_p, ax_f) = plt.subplots(2, 1, sharex=True, figsize=(9, 6))
     for k, axis in enumerate("xyz"):
         ax_p.plot(time, position[:, k] * 1e3, label=axis)
         ax_f.plot(time, force[:, k], label=f"f_{axis}")
-    for t, r, event in log:
-        if event in ("end", "abort"):
-            for ax in (ax_p, ax_f):
-                ax.axvline(t, ls="--", color="k", lw=0.8)
-            ax_p.text(t, ax_p.get_ylim()[1], f" {names[r]}", va="top", fontsize=8)
+    ends = [(t, r) for t, r, event in log if event in ("end", "abort")]
+    running = [r for _, r, event in log if event == "start"]
+    if running and (not ends or ends[-1][1] != running[-1]):  # the episode ended inside a skill (success at release)
+        ends.append((float(time[-1]), running[-1]))
+    for t, r in ends:
+        for ax in (ax_p, ax_f):
+            ax.axvline(t, ls="--", color="k", lw=0.8)
+        ax_p.text(t, ax_p.get_ylim()[1], f" {names[r]}", va="top", fontsize=8)
     ax_p.set_ylabel("position (mm)")
     ax_f.set_ylabel("force (N)")
     ax_f.set_xlabel("time (s)")

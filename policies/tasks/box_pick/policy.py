@@ -91,7 +91,8 @@ class Execution:
         time: s since the episode start; skill_time: s since the running skill (or gripper wait) started.
         armed: whether the running HE skill may register a contact (on its exploration path, below the thresholds
             once; module docstring).
-        gripper: the gripper command (+1 open, -1 closed).
+        gripper: the gripper command (+1 open, -1 closed); last_opening: m, the finger opening at the previous step
+            of a gripper wait.
         target_p (3,), target_q (4,): the commanded TCP pose.
         log: ``(time s, skill index, event)`` with events ``"start"``, ``"contact"``, ``"end"``, ``"abort"``.
         contacts: skill index -> contact point (3,), m, base frame.
@@ -210,6 +211,8 @@ class BoxPickPolicy:
         self._move(ex, obs)
 
     def _move(self, ex: Execution, obs: Observation) -> None:
+        """One step of the running skill: an HE skill watches for its contact (lines 10-14); a finished GO / GC
+        skill starts its gripper action; otherwise the DMP advances and its pose is commanded."""
         r, p = ex.skill, self.params
         dmp, label = ex.dmps[r], self.tree.skills[r].label
         if label is Label.HE:
