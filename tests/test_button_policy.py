@@ -72,7 +72,7 @@ def test_belief_to_stiffness_follows_the_contact_probability(synthetic):
 def test_feed_forward_pushes_along_tool_z_into_the_button(synthetic):
     """The sensed force is the cap pushing the pen up; the robot must push down, i.e. along +tool z."""
     model, sequences = synthetic
-    policy = fit.skill_policy(model, sequences, DOWN, True, POS_STD)
+    policy = fit.skill_policy(model, sequences, DOWN, True, pos_std=0.003)  # the two states 20 sigma apart
     obs = {"tcp_pos": PRESS_POS.copy(), "tcp_quat": DOWN.copy()}
     state = None
     for k in range(5):  # the belief starts in the first (free) state and leaves it for the pose's state
