@@ -69,8 +69,10 @@ def evaluate_policy(
     env_kwargs: Mapping[str, Any] | None = None,
     on_step: Callable[[Observation, dict[str, Any]], Any] | None = None,
     quiet: bool = False,
+    first_episode: int = 0,
 ) -> tuple[Evaluation, list[Episode]]:
-    """Run ``policy`` for ``episodes`` episodes (seeds ``seed + i``; reset options from ``spec.reset_options``)."""
+    """Run ``policy`` for ``episodes`` episodes: env seeds ``seed + i``, reset options
+    ``spec.reset_options(first_episode + i)`` (e.g. a sweep's later cells take Polish's next held-out paths)."""
     if episodes < 1:
         raise ValueError(f"episodes must be >= 1, got {episodes}")
     env = gym.make(spec.task_env_id, **spec.gym_kwargs(robot, env_kwargs))
@@ -78,7 +80,7 @@ def evaluate_policy(
     try:
         bar = progress(range(episodes), desc=spec.key, quiet=quiet)
         for i in bar:
-            options = spec.reset_options(i) if spec.reset_options is not None else None
+            options = spec.reset_options(first_episode + i) if spec.reset_options is not None else None
             done.append(rollout(env, policy, seed=seed + i, options=options, on_step=on_step))
             bar.set_postfix(success=f"{sum(e.success for e in done)}/{len(done)}")
     finally:

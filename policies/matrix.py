@@ -4,7 +4,9 @@ A sweep runs in three stages, each a batch of independent jobs handed to one :cl
 
 1. record: each task's teacher dataset (cached under ``data_root`` by :func:`policies.experiments.cached_dataset`);
 2. fit: each (task, policy) once, saved to ``work_dir`` (the fit is seeded, so the file is the same on every backend);
-3. evaluate: each (task, policy, seed) cell, ``episodes`` episodes from env seed ``seed * 1000`` on.
+3. evaluate: each (task, policy, seed) cell, ``episodes`` episodes from env seed ``seed * 1000`` on; where a policy
+   fixes its evaluation episodes by reset options (Polish's held-out paths), cell ``seed`` takes episodes
+   ``seed * episodes`` onwards, so seeds differ there too.
 
 Every job is a pure function of its arguments (seeded recording, fit and episodes; one BLAS thread per worker), so
 the local and the Ray backend give identical cells. ``LocalBackend(workers)`` uses a
@@ -142,7 +144,8 @@ def _evaluate(policy_file: str, task: str, name: str, seed: int, episodes: int, 
     from policies.tasks.registry import get_policy
 
     spec = get_policy(task, name)
-    ev, _ = evaluate_policy(spec, policies.load(policy_file), episodes, seed * 1000, robot, quiet=True)
+    ev, _ = evaluate_policy(spec, policies.load(policy_file), episodes, seed * 1000, robot, quiet=True,
+                            first_episode=seed * episodes)
     return {"task": task, "policy": name, "seed": seed, "episodes": episodes, "success_rate": ev.success_rate,
             "metrics": ev.metrics}
 

@@ -51,7 +51,7 @@ def test_registered_policy_acts_on_public_observations_only(spec, data_root, tmp
                                   **dict(spec.quick_teacher_options)) for d in spec.datasets}
     policy = spec.fit_from(datasets, seed=0)
     assert isinstance(policy, TaskPolicy)
-    assert (policy.control, float(policy.control_hz)) == (spec.control, float(spec.control_hz))
+    assert policy.control == spec.control and policy.control_hz == pytest.approx(spec.control_hz, rel=1e-9)
     # A wrapped env with privileged state on: the policy gets only the guarded public view, never the env.
     env = gym.wrappers.RecordEpisodeStatistics(gym.make(spec.task_env_id, privileged=True,
                                                         **spec.gym_kwargs("floating")))
