@@ -48,8 +48,7 @@ import numpy as np
 
 from demos.person import HandParams, Variability, hand_wrench, smooth_noise, speed_profile
 from demos.teachers import Recording
-from force_envs.control.command import impedance_action
-from force_envs.control.command import ImpedanceCommand
+from force_envs.control.command import ImpedanceCommand, impedance_action
 from force_envs.sim.rotations import quat_mul, rotvec_to_quat
 from force_envs.tasks.door import DEG, DOOR_T, DOOR_X, HINGE_Y, LEVER_HANDLE, LEVER_HUB, PUSH_BAR, tool_down_quat
 

@@ -39,9 +39,8 @@ import numpy as np
 
 from demos.person import HandParams, Variability, hand_wrench, smooth_noise, speed_profile
 from demos.teachers import Recording
-from force_envs.control.command import impedance_action
 from force_envs.control.admittance import AdmittanceParams, TeachingController
-from force_envs.control.command import ImpedanceCommand
+from force_envs.control.command import ImpedanceCommand, impedance_action
 from force_envs.sim.rotations import quat_to_mat
 from force_envs.tasks.glue import tool_quat
 

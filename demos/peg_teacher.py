@@ -53,8 +53,7 @@ import numpy as np
 
 from demos.person import Variability, smooth_noise
 from demos.teachers import Recording
-from force_envs.control.command import impedance_action
-from force_envs.control.command import ImpedanceCommand
+from force_envs.control.command import ImpedanceCommand, impedance_action
 from force_envs.sim.rotations import IDENTITY, quat_mul, quat_to_mat, rotvec_to_quat
 
 #: Teaching rate (Hz): seed 000 sec. 4.2.1 samples M and omega at 125 Hz.

@@ -1,5 +1,5 @@
 """A scripted "human" guiding the robot by hand: a spring-damper toward where they mean to go, plus the push they
-intend, with person-like variability (DESIGN.md, "Demonstrations").
+intend, with person-like variability (docs/design.md, "Demonstrations").
 
 Shared by every teacher. Units: N, N m, m, s; world axes.
 """

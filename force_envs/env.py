@@ -69,7 +69,7 @@ from force_envs.sim.scene import TABLE_TOP_Z, build_scene, compile_scene
 from force_envs.sim.tool import FLANGE_TO_TOOL_QUAT, GRIPPER_FINGERS, TCP_SITE
 from force_envs.task import StepState, Task
 
-#: MuJoCo resets the simulation silently when one of these fires (DESIGN.md); we end the episode with a flag.
+#: MuJoCo resets the simulation silently when one of these fires (docs/design.md); we end the episode with a flag.
 _DIVERGENCE = [
     int(w)
     for w in (mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_BADQVEL, mujoco.mjtWarning.mjWARN_BADQPOS)

@@ -1,9 +1,9 @@
 """The wrist force/torque sensor model: raw reading, gravity compensation, noise, bias and low-pass filtering.
 
 Raw channel: MuJoCo's ``force`` and ``torque`` sensors at the ``ft`` site, i.e. the wrench (f, t) the flange exerts
-on everything below the sensor, in the sensor frame. A hanging tool of mass m reads f = -R^T m g (DESIGN.md).
+on everything below the sensor, in the sensor frame. A hanging tool of mass m reads f = -R^T m g (docs/design.md).
 
-Compensated channel (DESIGN.md, "F/T convention"): the external wrench the environment exerts on the tool,
+Compensated channel (docs/design.md, "F/T convention"): the external wrench the environment exerts on the tool,
 
     F_ext = -R f - m g,        T_ext = -R t - (c - p) x (m g)        (world axes, torque about the sensor origin p)
 

@@ -1,4 +1,4 @@
-"""The one controller command every action mode produces (DESIGN.md, "one controller command for every mode").
+"""The one controller command every action mode produces (docs/design.md, "one controller command for every mode").
 
 All quantities are in the robot base frame (= world frame) unless stated; quaternions are (w, x, y, z).
 """

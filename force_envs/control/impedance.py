@@ -1,12 +1,12 @@
 """Native Cartesian impedance control: MuJoCo actuators realise :class:`ImpedanceCommand` inside ``mj_step``.
 
-Actuators added by :func:`add_impedance_actuators` (DESIGN.md, "native Cartesian impedance"):
+Actuators added by :func:`add_impedance_actuators` (docs/design.md, "native Cartesian impedance"):
 
 * ``imp_pos{0,1,2}``: translational position servos on the ``tcp`` site, measured in the frame of the mocap
   site ``imp_stiffness_frame`` (fixed at the base origin, rotated to the stiffness frame V). Their set-points go
   through a first-order filter (``dyntype="filterexact"``, time constant ``setpoint_tau``), so a target that moves
   once per control step is smoothed inside the physics loop: no per-physics-step Python, and no inertial spike
-  (DESIGN.md measured 14.7 N for an unfiltered 5 cm jump).
+  (docs/design.md measured 14.7 N for an unfiltered 5 cm jump).
 * ``imp_rot{0,1,2}``: rotational servos on ``tcp`` relative to the mocap site ``imp_target_rot`` (the target
   orientation). MuJoCo measures a rotational site length as the exponential-map coordinate of the relative rotation,
   so these realise tau = -diag(k_rot) log(R_target^T R_tcp) about the target axes, i.e. an anisotropic geodesic

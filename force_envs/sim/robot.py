@@ -2,7 +2,7 @@
 
 Both robots end in a body named :data:`FLANGE` whose frame has -z out of the flange, so tools attach the same way
 and the controller (``force_envs.control``) drives either through site actuators. Joint parameters of the Jaco are
-corrected as measured in DESIGN.md: dm-control ships armature 4 / 2 and frictionloss 2 / 1, which make the arm feel
+corrected as measured in docs/design.md: dm-control ships armature 4 / 2 and frictionloss 2 / 1, which make the arm feel
 ~100 kg at the tool and friction-stuck by 11-17 mm under torque control; we use armature ~0.1 / 0.05 and
 frictionloss 0-0.2 / 0-0.1, randomisable within :class:`JointParams`' ranges.
 """
@@ -21,7 +21,7 @@ from force_envs.sim.contact import ARM, set_contact
 FLANGE = "flange"
 JACO_PREFIX = "jaco/"
 JACO_JOINTS = tuple(f"{JACO_PREFIX}joint_{i}" for i in range(1, 7))
-#: Joints without limits, observed as sin/cos (DESIGN.md): 1, 4, 5, 6.
+#: Joints without limits, observed as sin/cos (docs/design.md): 1, 4, 5, 6.
 JACO_CONTINUOUS = (True, False, False, True, True, True)
 #: Peak joint torques (N m) of the Jaco 2 actuators: K75+ for joints 1-3, K58 for joints 4-6.
 JACO_TORQUE_LIMITS = (30.5, 30.5, 30.5, 6.8, 6.8, 6.8)

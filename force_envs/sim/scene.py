@@ -16,7 +16,7 @@ from force_envs.sim.contact import RIGID_FIXTURE, VISUAL, set_contact
 from force_envs.sim.robot import FLANGE, JointParams, RobotInfo, add_floating, add_jaco
 from force_envs.sim.tool import Tool, attach_tool
 
-#: Physics step (s). DESIGN.md: 2 ms was enough for the impedance law; 1 ms changed nothing.
+#: Physics step (s). docs/design.md: 2 ms was enough for the impedance law; 1 ms changed nothing.
 TIMESTEP = 0.002
 TABLE_TOP_Z = 0.0
 ROBOTS = ("jaco", "floating")

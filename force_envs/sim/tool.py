@@ -1,13 +1,13 @@
 """Declarative tools and the tool mount: flange -> 6-axis F/T sensor -> tool.
 
 A :class:`Tool` says what hangs below the sensor: rigid geoms, an optional passive compliant pad on a slide joint
-(the "elastic mechanism" of seed 000 sec. 4.2, the compliant heads DESIGN.md found necessary to slide at 10 N
+(the "elastic mechanism" of seed 000 sec. 4.2, the compliant heads docs/design.md found necessary to slide at 10 N
 without chatter), and the tool centre point (TCP). :func:`attach_tool` builds it under the robot's flange.
 
 Tool frame: origin at the sensor, +z pointing away from the flange along the tool (the flange body's -z), so with
 the tool pointing down the tool z axis is world -z. The sensor site ``ft`` and the ``tcp`` site share this
 orientation. MuJoCo's ``force``/``torque`` sensors on ``ft`` report the wrench the flange exerts on everything below
-it, in the ``ft`` frame (DESIGN.md: a hanging 0.4 kg tool reads (0, 0, -3.92) N).
+it, in the ``ft`` frame (docs/design.md: a hanging 0.4 kg tool reads (0, 0, -3.92) N).
 
 A tool may carry a :class:`Gripper` (seed 004 sec. V: a two-finger gripper below the F/T sensor): two fingers on
 slide joints along the tool y axis, each driven by a force-limited position servo. The fingers are part of the

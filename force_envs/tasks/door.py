@@ -35,7 +35,7 @@ door to open: the paper's task is pulling the handle down.
 Tool (both mechanisms, :data:`DOOR_HAND`): a rigid "hand" able to push and pull, like seed 003's BarrettHand in a
 fixed finger configuration: a fork of two 14 mm capsule tines pointing forward (+x with the tool down) 44 mm apart
 (the bar or lever fits between them with 4 mm clearance each side) joined by a vertical stem behind them, on a
-passive 4000 N/m mount along the tool axis (DESIGN.md: rigid tips pressing on the Jaco chatter). The upper tine
+passive 4000 N/m mount along the tool axis (docs/design.md: rigid tips pressing on the Jaco chatter). The upper tine
 presses down, the lower one can pull up, the stem pushes forward. TCP: the centre of the fork's gap (where the
 grasped bar's axis sits), 87 mm below the sensor and 22 mm in front of the stem.
 

@@ -24,7 +24,7 @@ analytic function (1e-5 m steps).
 
 Tool (:data:`GLUE_DISPENSER`, 0.3 kg below the sensor): a syringe-barrel dispenser with a conical needle (a 1.5 mm
 sphere tip below a 2.5 mm capsule) on a 10 kN/m compliant mount (``CompliantPad``: 0.1 kg moving part, 60 N s/m,
-about critical; 5 mm travel, 0.5 N preload), seed 002's 3D-printed conical tip made compliant as DESIGN.md requires
+about critical; 5 mm travel, 0.5 N preload), seed 002's 3D-printed conical tip made compliant as docs/design.md requires
 (a rigid tip chatters on the Jaco). The TCP is the unloaded tip's lowest point,
 106 mm below the sensor. The tool points straight down (its tip is a sphere, so it presses along the surface normal
 at any tilt the 16 degree slopes need).

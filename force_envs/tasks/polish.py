@@ -1,7 +1,7 @@
 """Polish-v0: polish a curved workpiece along a path with the force a skilled worker would use (seed 000 sec. 4.1).
 
 Scene: a 400 x 400 mm curved aluminium-like workpiece (seed 000 Fig. 6 uses 400 x 400 x 300 mm; ours is 70 mm
-high so the whole surface is within the Jaco's reach with the tool normal to it, DESIGN.md) centred 0.44 m in
+high so the whole surface is within the Jaco's reach with the tool normal to it, docs/design.md) centred 0.44 m in
 front of the robot. The tool is a polishing head with a hemispherical felt pad on a 5000 N/m passive mount
 (:data:`force_envs.sim.tool.POLISHING_HEAD`).
 

@@ -80,7 +80,7 @@ class TrackedPolicy:
 
 
 def label_of(arrangement: tuple[str, ...], variant: Mapping[str, Any] | None = None) -> str:
-    """``p11+p21+p22`` (DESIGN.md), ``p11+p21+p22|box_mass=0.1`` for a variant row."""
+    """``p11+p21+p22`` (docs/design.md), ``p11+p21+p22|box_mass=0.1`` for a variant row."""
     label = "+".join(arrangement)
     return label + "".join(f"|{k}={v}" for k, v in (variant or {}).items())
 

@@ -1,7 +1,7 @@
 """``glue_execution``: seed 002 sec. 5.2 (Figs. 14-15, PCB) and sec. 5.1.3 (Figs. 8-9, L-membrane) executed from one
 demonstration, with an ideal and a UR-like noisy sensor, a goal-modulation sweep and a moved PCB.
 
-Rows (DESIGN.md): ``pcb``, ``membrane`` (the workpiece where the demonstration was taught, as in the paper),
+Rows (docs/design.md): ``pcb``, ``membrane`` (the workpiece where the demonstration was taught, as in the paper),
 ``pcb_noisy``, ``membrane_noisy`` (:data:`UR_LIKE_NOISE`), ``pcb_moved`` (the PCB moved 1 cm from where it was
 taught, in evenly spread directions, clipped to the env's +-10 mm offset range; the policy sees only the moved CAD
 path, never the offset). Episode ``i`` of a row uses env seed ``context.seed + i``, which also draws the Jaco's
@@ -64,7 +64,7 @@ EPISODES, SWEEP_EPISODES, QUICK_EPISODES, QUICK_SWEEP_EPISODES = 10, 3, 2, 1
 EVALUATION_KWARGS = {"randomize_joints": True}
 #: Goal-modulation speeds of the sweep (m/s); the middle one is the policy's default.
 SWEEP_SPEEDS = (0.002, 0.005, 0.01)
-#: DESIGN.md's row labels, in its order.
+#: docs/design.md's row labels, in its order.
 ROWS = ("pcb", "membrane", "pcb_noisy", "membrane_noisy", "pcb_moved")
 PAPER_PCB = {"impact_force_n": 9.0, "impact_tangential_n": 2.5, "process_force_mean_n": 5.0}
 PAPER_MEMBRANE = {"normal_error_flat_deg": 6.0, "normal_error_edge_deg": 12.0, "normal_error_curved_deg": 16.0}
