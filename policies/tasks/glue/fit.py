@@ -27,7 +27,8 @@ def fit_demo(demo: GlueDemo, params: GlueParams | None = None) -> GluePolicy:
     approach = CartesianDMP.fit(demo.pos[a], demo.quat[a], demo.dt, n_basis=APPROACH_BASIS)
     signals = np.column_stack([demo.process_normals(), demo.in_contact[pr].astype(float)])
     process = CartesianDMP.fit(demo.pos[pr], demo.quat[pr], demo.dt, signals=signals, n_basis=PROCESS_BASIS)
-    return GluePolicy(approach, process, demo.path_start, 1.0 / demo.dt, params)
+    rate = round(1.0 / demo.dt, 6)  # Hz; the logged times carry float rounding (0.0020000000000000018 s)
+    return GluePolicy(approach, process, demo.path_start, rate, params)
 
 
 def fit(datasets: Mapping[str, Any], seed: int = 0, episode: int = 0, **params: Any) -> GluePolicy:
