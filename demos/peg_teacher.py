@@ -122,7 +122,7 @@ def _command(
     )
 
 
-def _spiral_point(center: np.ndarray, s: float, pitch: float) -> tuple[np.ndarray, float]:
+def spiral_point(center: np.ndarray, s: float, pitch: float) -> tuple[np.ndarray, float]:
     """Point (2,) near arc length ``s`` (m; s ~ b theta^2 / 2) on the spiral r = b theta, b = pitch / 2 pi; r (m)."""
     b = pitch / (2 * np.pi)
     theta = np.sqrt(2 * s / b)
@@ -203,7 +203,7 @@ def demonstrate(env: gym.Env, seed: int, program: RobotProgram, person: Insertio
                 phase, lateral0 = "spiral", lateral
             elif phase == "spiral":
                 s += program.spiral_speed * dt
-                xy, r = _spiral_point(center, s, program.spiral_pitch)
+                xy, r = spiral_point(center, s, program.spiral_pitch)
                 if r > program.spiral_max_radius:
                     s = 0.0
                 pos = np.r_[xy, pos[2]]

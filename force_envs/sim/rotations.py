@@ -1,7 +1,7 @@
 """Rotations on single (w, x, y, z) quaternions through MuJoCo's C helpers (fast in the step loop).
 
 Shared by the controller, the action modes, the kinematics, the tasks and the teachers. (The LfD layer has its own
-vectorised numpy versions in ``policies.quaternion``: it must not depend on the simulator.)
+vectorised numpy versions of these, batched over arrays, in ``policies.models.quaternion``.)
 """
 
 from __future__ import annotations

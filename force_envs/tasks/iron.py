@@ -2,11 +2,11 @@
 
 Scene (base frame, m): a tabletop ironing board, a 0.44 x 0.26 x 0.02 plate on two legs with its top at
 z = 0.20 + ``table_offset``, centred at (0.44, 0); on it a 0.22 x 0.12 x 0.003 garment (a shirt front's worth:
-the Jaco reaches a 40 x 40 cm area with the tool down, DESIGN.md) centred at (0.44, 0), its top at
+the Jaco reaches a 40 x 40 cm area with the tool down, docs/design.md) centred at (0.44, 0), its top at
 :data:`SURFACE_Z` = 0.203 for ``table_offset=0``. The board is 0.2 m high so that, without it, the Fig. 7 spring
 can hold the iron in the air above the table. The iron (:data:`IRON`, 0.6 kg) hangs below the F/T sensor: a
 100 x 60 mm flat steel soleplate (a box) and the iron's shell on a 4000 N/m, 40 N s/m compliant mount with 20 mm of
-travel (seed 001's WAM holds a real iron; DESIGN.md: a rigid tool sliding on the Jaco chatters). The TCP is the
+travel (seed 001's WAM holds a real iron; docs/design.md: a rigid tool sliding on the Jaco chatters). The TCP is the
 centre of the soleplate's underside (pad unloaded); the soleplate faces down with the tip (tool x) along +x
 (:data:`IRON_QUAT`).
 
@@ -86,7 +86,7 @@ nominal garment height and feed forward the dynamic profile F3 = -A [1 + e^(-t/6
                    max_episode_seconds=12)
     env.reset(seed=0)
     for k in range(1500):
-        obs, _, _, _, info = env.step(Impedance.pack(fig7_command(k / 125)))
+        obs, _, _, _, info = env.step(impedance_action(fig7_command(k / 125)))
         # reference -eq10_force(k / 125); measured info["contact_force_true"] (N), obs["tcp_pos"][2] (m)
 
 The command is seed 001 eq. 9's F^P + F^F: a 300 N/m vertical spring to the fixed reference (2000 N/m horizontally)

@@ -69,7 +69,7 @@ from typing import Any
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from demos.peg_teacher import RobotProgram, _spiral_point
+from demos.peg_teacher import RobotProgram, spiral_point
 from force_envs.control.command import ImpedanceCommand, impedance_action
 from policies.models import quaternion
 from policies.models.gmr import GaussianMixtureModel, gmr_from_weights
@@ -278,7 +278,7 @@ class PegInHolePolicy:
                 st = dataclasses.replace(st, phase=Phase.SPIRAL, lateral0=lateral, s=0.0)
             return _command(st.pos, st.quat, k_force, k_rot, press), st
         s = st.s + prog.spiral_speed * DT
-        xy, r = _spiral_point(np.asarray(obs["hole_nominal_pos"], dtype=float)[:2], s, prog.spiral_pitch)
+        xy, r = spiral_point(np.asarray(obs["hole_nominal_pos"], dtype=float)[:2], s, prog.spiral_pitch)
         if r > prog.spiral_max_radius:
             s = 0.0
         pos = np.r_[xy, st.pos[2]]
