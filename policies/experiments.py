@@ -65,6 +65,18 @@ class Context:
         return path
 
 
+def save_figure(fig: Any, path: str | Path, dpi: int = 120) -> str:
+    """Lay out, write (PNG, ``dpi``) and close the matplotlib figure ``fig``; returns the path."""
+    import matplotlib.pyplot as plt
+
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.tight_layout()
+    fig.savefig(path, dpi=dpi)
+    plt.close(fig)
+    return str(path)
+
+
 @dataclass(frozen=True)
 class Row:
     """One table row: ``label``, the ``gym.make`` ``variant``, episodes run, our and the paper's metrics, and

@@ -2,11 +2,11 @@
 and the force feed-forward on a synthetic two-state model, no privileged reads, and a fitted Condition 3 that
 clicks the button (floating robot, 2 demonstrations)."""
 
-from collections.abc import Iterator, Mapping
 
 import gymnasium as gym
 import numpy as np
 import pytest
+from observations import KeyLog
 
 import policies
 from policies.experiments import cached_dataset
@@ -101,21 +101,6 @@ def test_feed_forward_pushes_along_tool_z_into_the_button(synthetic):
     np.testing.assert_array_equal(forceless.predict(obs, episode_start=True)[0][18:24], np.zeros(6))
 
 
-class _Recording(Mapping):
-    def __init__(self, obs: Mapping, seen: set[str]) -> None:
-        self._obs, self._seen = obs, seen
-
-    def __getitem__(self, key: str) -> np.ndarray:
-        self._seen.add(key)
-        return self._obs[key]
-
-    def __iter__(self) -> Iterator[str]:
-        return iter(self._obs)
-
-    def __len__(self) -> int:
-        return len(self._obs)
-
-
 def test_policy_reads_no_privileged_key_and_never_sees_the_offset(synthetic):
     """Condition 4a: the moved button is only in priv_* keys; the policy reads the pose only and acts the same."""
     model, sequences = synthetic
@@ -132,7 +117,7 @@ def test_policy_reads_no_privileged_key_and_never_sees_the_offset(synthetic):
         )
         obs, _ = env.reset(seed=3)
         seen: set[str] = set()
-        action, _ = policy.predict(_Recording(obs, seen), episode_start=True)
+        action, _ = policy.predict(KeyLog(obs, seen), episode_start=True)
         env.close()
         assert seen and not any(k.startswith("priv_") for k in seen) and "button_nominal" not in seen
         actions[offset] = action

@@ -3,11 +3,10 @@ success on a seeded episode, save/load, no privileged reads, the experiment's me
 
 from __future__ import annotations
 
-from collections.abc import Iterator, Mapping
-
 import gymnasium as gym
 import numpy as np
 import pytest
+from observations import KeyLog
 
 import force_envs  # noqa: F401 - registers the envs
 import policies
@@ -21,23 +20,6 @@ from policies.tasks.glue.policy import STAGES
 from policies.tasks.registry import experiments, get_policy
 
 ROBOT = "floating"
-
-
-class _Recorder(Mapping):
-    """An observation that remembers which keys were read."""
-
-    def __init__(self, obs: Mapping, seen: set[str]) -> None:
-        self._obs, self._seen = obs, seen
-
-    def __getitem__(self, key: str) -> np.ndarray:
-        self._seen.add(key)
-        return self._obs[key]
-
-    def __iter__(self) -> Iterator[str]:
-        return iter(self._obs)
-
-    def __len__(self) -> int:
-        return len(self._obs)
 
 
 @pytest.fixture(scope="module")
@@ -67,7 +49,7 @@ def episode(policy):
     log = {"obs": [], "action": [], "stage": [], "goal": [], "force": [], "contact": []}
     state, start = None, True
     while True:
-        action, state = policy.predict(_Recorder(obs, seen), state=state, episode_start=start)
+        action, state = policy.predict(KeyLog(obs, seen), state=state, episode_start=start)
         log["obs"].append(public_observation(obs))
         start = False
         obs, _, terminated, truncated, info = env.step(action)

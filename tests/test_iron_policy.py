@@ -2,11 +2,11 @@
 the ironing policies with and without the force profile, save/load, stochastic replay, public keys only, and the
 quick Fig. 7 / stiffness experiments."""
 
-from collections.abc import Mapping
 
 import gymnasium as gym
 import numpy as np
 import pytest
+from observations import KeyLog
 
 import policies
 from force_envs.control.command import ImpedanceCommand, impedance_action
@@ -104,23 +104,6 @@ def test_force_profile_presses_the_garment_position_alone_does_not(fitted):
     assert without["path_error"] < 0.01  # the positional profile alone still follows the S
 
 
-class _OnlyKeys(Mapping):
-    """An observation that fails the test on any key but the allowed ones."""
-
-    def __init__(self, obs, allowed):
-        self._obs, self._allowed = obs, allowed
-
-    def __getitem__(self, key):
-        assert key in self._allowed, f"the policy read {key!r}"
-        return self._obs[key]
-
-    def __iter__(self):
-        return iter(self._allowed)
-
-    def __len__(self):
-        return len(self._allowed)
-
-
 def _observations(n=60):
     env = _env(privileged=True)
     obs, _ = env.reset(seed=3)
@@ -141,7 +124,7 @@ def _actions(policy, observations, deterministic=True, seed=None):
     policy.reset(seed)
     state, out = None, []
     for i, obs in enumerate(observations):
-        action, state = policy.predict(_OnlyKeys(obs, ("tcp_pos", "tcp_linvel")), state, i == 0, deterministic)
+        action, state = policy.predict(KeyLog(obs, allowed=("tcp_pos", "tcp_linvel")), state, i == 0, deterministic)
         out.append(action)
     return np.array(out)
 

@@ -3,11 +3,10 @@
 
 from __future__ import annotations
 
-from collections.abc import Iterator, Mapping
-
 import gymnasium as gym
 import numpy as np
 import pytest
+from observations import KeyLog
 
 import policies
 from demos.teachers import TEACHERS
@@ -16,28 +15,6 @@ from policies.protocol import TaskPolicy
 from policies.tasks.registry import all_policies, get_policy, registered_tasks
 
 STEPS = 40  # control steps per policy: enough to leave every policy's first phase
-
-
-class GuardedObservation(Mapping):
-    """A read-only observation that records the keys read and refuses privileged ones (they are not there)."""
-
-    def __init__(self, obs: Mapping[str, np.ndarray]) -> None:
-        self._obs = {k: v.copy() for k, v in obs.items() if not k.startswith("priv_")}
-        self.read: set[str] = set()
-        self.asked_privileged: list[str] = []
-
-    def __getitem__(self, key: str) -> np.ndarray:
-        if key.startswith("priv_"):
-            self.asked_privileged.append(key)
-            raise KeyError(f"{key} is privileged: a policy may not read it")
-        self.read.add(key)
-        return self._obs[key]
-
-    def __iter__(self) -> Iterator[str]:
-        return iter(self._obs)
-
-    def __len__(self) -> int:
-        return len(self._obs)
 
 
 @pytest.fixture(scope="module")
@@ -63,10 +40,12 @@ def test_registered_policy_acts_on_public_observations_only(spec, data_root, tmp
     reloaded.reset(3)
     state = state2 = None
     for k in range(STEPS):
-        guarded = GuardedObservation(obs)
+        public = {key: value.copy() for key, value in obs.items() if not key.startswith("priv_")}
+        guarded = KeyLog(public)
         action, state = policy.predict(guarded, state=state, episode_start=k == 0)
-        action2, state2 = reloaded.predict(GuardedObservation(obs), state=state2, episode_start=k == 0)
-        assert not guarded.asked_privileged, f"{spec.key} asked for {guarded.asked_privileged}"
+        action2, state2 = reloaded.predict(KeyLog(public), state=state2, episode_start=k == 0)
+        asked = sorted(key for key in guarded.seen if key.startswith("priv_"))
+        assert not asked, f"{spec.key} asked for {asked}"
         assert env.action_space.contains(np.asarray(action, dtype=np.float32)), f"{spec.key} step {k}"
         np.testing.assert_array_equal(action, action2)
         obs, _, terminated, truncated, _ = env.step(action)

@@ -12,6 +12,7 @@ import numpy as np
 os.environ.setdefault("MPLBACKEND", "Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
+from policies.experiments import save_figure  # noqa: E402
 from policies.models.segmentation import Label  # noqa: E402
 from policies.models.skill_tree import ROOT, SkillTree  # noqa: E402
 from policies.tasks.box_pick.fit import Learned  # noqa: E402
@@ -38,14 +39,6 @@ def format_tree(tree: SkillTree) -> str:
 
     visit(ROOT, "")
     return "\n".join(lines)
-
-
-def _save(fig, path: Path) -> str:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return str(path)
 
 
 def relation_tree(learned: Learned, path: Path) -> str:
@@ -83,7 +76,7 @@ def relation_tree(learned: Learned, path: Path) -> str:
     axv.set_yticks(range(len(names)), names)
     fig.colorbar(im, ax=axv, label="V (mm)")
     axv.set_title("relation distance V, eq. 3 (seed 004 Fig. 8 left)")
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def exploration_paths(learned: Learned, path: Path) -> str:
@@ -129,7 +122,7 @@ def exploration_paths(learned: Learned, path: Path) -> str:
         ax.set_ylabel("z (mm)")
         ax.set_title(f"{names[r]}" + ("" if parent == ROOT else f" (relative to {names[parent]}, Alg. 2)"))
         ax.legend(fontsize=7)
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def execution(
@@ -161,4 +154,4 @@ def execution(
     ax_p.legend(fontsize=8)
     ax_f.legend(fontsize=8)
     ax_p.set_title(title)
-    return _save(fig, path)
+    return save_figure(fig, path)

@@ -12,14 +12,7 @@ os.environ.setdefault("MPLBACKEND", "Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
 from force_envs.tasks.polish import PATH_R1, WORKPIECE, force_target  # noqa: E402
-
-
-def _save(fig, path: Path) -> str:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return str(path)
+from policies.experiments import save_figure  # noqa: E402
 
 
 def gmm_gmr(path_model, path: Path) -> str:
@@ -47,7 +40,7 @@ def gmm_gmr(path_model, path: Path) -> str:
     axes[2].set(title="GMR", xlabel="alpha")
     axes[2].legend(fontsize=8)
     fig.suptitle("GMM and GMR of one polishing path (cf. seed 000 Fig. 9)")
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def force_tracking(trace: np.ndarray, path: Path) -> str:
@@ -63,7 +56,7 @@ def force_tracking(trace: np.ndarray, path: Path) -> str:
     ax.plot(t, f_star, "g--", lw=1, label="worker's F*")
     ax.set(xlabel="time (s)", ylabel="normal force (N)", title="Force tracking on a held-out path (cf. Fig. 12b)")
     ax.legend(fontsize=8)
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def force_map(policy, path: Path) -> str:
@@ -80,4 +73,4 @@ def force_map(policy, path: Path) -> str:
         ax.set(title=title, xlabel="x (m)", ylabel="y (m)", aspect="equal")
         fig.colorbar(im, ax=ax)
     fig.suptitle("Force map over the surface (cf. seed 000 Fig. 10b)")
-    return _save(fig, path)
+    return save_figure(fig, path)
