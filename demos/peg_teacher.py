@@ -101,7 +101,7 @@ class InsertionPerson:
     variability: Variability = Variability()
 
 
-def _command(
+def command_action(
     pos: np.ndarray,
     quat: np.ndarray,
     k_pos: np.ndarray,
@@ -109,7 +109,8 @@ def _command(
     wrench: np.ndarray | None = None,
     frame: np.ndarray = IDENTITY,
 ) -> np.ndarray:
-    """The 24-D impedance action for a target pose, stiffness (in ``frame``) and feed-forward wrench (world)."""
+    """The 24-D impedance action for a target pose, stiffness ``k_pos`` (N/m) along the axes of ``frame``, rotational
+    stiffness ``k_rot`` (N m/rad) and feed-forward wrench (N, N m, world); the peg policy acts through it too."""
     return impedance_action(
         ImpedanceCommand(
             pos=pos,
@@ -170,7 +171,7 @@ class _Person:
         # does not follow the peg along its axis, since the controller feeds the target's velocity forward.
         k_pos = np.array([p.stiffness_lateral, p.stiffness_lateral, 0.0])
         push = np.r_[-self.push[k] * self.seen_axis, np.zeros(3)]
-        return _command(self.target_pos, self.target_quat, k_pos, p.stiffness_rot, push, frame=obs["tcp_quat"])
+        return command_action(self.target_pos, self.target_quat, k_pos, p.stiffness_rot, push, frame=obs["tcp_quat"])
 
 
 def demonstrate(env: gym.Env, seed: int, program: RobotProgram, person: InsertionPerson) -> dict:
@@ -195,7 +196,7 @@ def demonstrate(env: gym.Env, seed: int, program: RobotProgram, person: Insertio
         lateral = float(np.hypot(f[0], f[1]))
         if phase == "approach":
             pos = pos + np.array([0.0, 0.0, -program.approach_speed * dt])
-            action = _command(pos, quat, k_stiff, program.stiffness_rot)
+            action = command_action(pos, quat, k_stiff, program.stiffness_rot)
             if f[2] > program.touch_threshold:
                 phase, t_press, pos = "press", t, obs["tcp_pos"].copy()
         elif phase in ("press", "spiral"):
@@ -213,13 +214,13 @@ def demonstrate(env: gym.Env, seed: int, program: RobotProgram, person: Insertio
                 if (dropped or caught) and depth > 0.0 and tip_lateral < task.hole_radius:
                     phase = "insert"
                     human.start(obs["tcp_pos"], obs["tcp_quat"])
-            action = _command(pos, quat, k_force, program.stiffness_rot, press)
+            action = command_action(pos, quat, k_force, program.stiffness_rot, press)
         else:
             depth, tip_lateral = task.insertion(base.data)
             if depth < -RETRY_HEIGHT or tip_lateral > task.hole_radius + RETRY_LATERAL:
                 # The peg slipped out of the hole: the person lets go, the robot lifts it and searches again.
                 phase, s, pos = "approach", 0.0, obs["tcp_pos"] + np.array([0.0, 0.0, RETRY_LIFT])
-                action = _command(pos, quat, k_stiff, program.stiffness_rot)
+                action = command_action(pos, quat, k_stiff, program.stiffness_rot)
             else:
                 action = human.act(k, obs, tcp_offset)
         obs, _, terminated, truncated, info = env.step(action)

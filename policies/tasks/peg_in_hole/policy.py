@@ -69,8 +69,7 @@ from typing import Any
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from demos.peg_teacher import RobotProgram, spiral_point
-from force_envs.control.command import ImpedanceCommand, impedance_action
+from demos.peg_teacher import RobotProgram, command_action, spiral_point
 from policies.models import quaternion
 from policies.models.gmr import GaussianMixtureModel, gmr_from_weights
 from policies.models.serialization import nest, register, unnest
@@ -84,7 +83,6 @@ DT = 1.0 / CONTROL_HZ
 #: The torque controllers of seed 000 sec. 4.2.3.
 CONTROLLERS = ("A", "B", "C", "D")
 _M_IDX, _W_IDX = (0, 1), (2, 3)
-_IDENTITY = np.array([1.0, 0.0, 0.0, 0.0])
 
 
 class Phase(IntEnum):
@@ -154,29 +152,6 @@ class PegState:
     anchor: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(3))
     integral: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(2))
     torque: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(2))
-
-
-def _command(
-    pos: np.ndarray,
-    quat: np.ndarray,
-    k_pos: np.ndarray,
-    k_rot: float,
-    wrench: np.ndarray | None = None,
-    frame: np.ndarray = _IDENTITY,
-) -> np.ndarray:
-    """The 24-D impedance action: target pose, stiffness ``k_pos`` along the axes of ``frame``, feed-forward
-    ``wrench`` (base frame)."""
-    return impedance_action(
-        ImpedanceCommand.trusted(
-            np.asarray(pos, dtype=float),
-            np.asarray(quat, dtype=float),
-            np.asarray(k_pos, dtype=float),
-            np.full(3, float(k_rot)),
-            np.asarray(frame, dtype=float),
-            1.0,
-            np.zeros(6) if wrench is None else np.asarray(wrench, dtype=float),
-        )
-    )
 
 
 def omega_std(gmm: GaussianMixtureModel) -> np.ndarray:
@@ -267,7 +242,7 @@ class PegInHolePolicy:
         k_rot = prog.stiffness_rot
         if st.phase == Phase.APPROACH:
             pos = st.pos + np.array([0.0, 0.0, -prog.approach_speed * DT])
-            action = _command(pos, st.quat, np.full(3, prog.stiffness_pos), k_rot)
+            action = command_action(pos, st.quat, np.full(3, prog.stiffness_pos), k_rot)
             if f[2] > prog.touch_threshold:
                 return action, dataclasses.replace(st, phase=Phase.PRESS, pos=tcp_pos.copy(), t_phase=t)
             return action, dataclasses.replace(st, pos=pos)
@@ -276,13 +251,13 @@ class PegInHolePolicy:
         if st.phase == Phase.PRESS:
             if t - st.t_phase > prog.settle_time:
                 st = dataclasses.replace(st, phase=Phase.SPIRAL, lateral0=lateral, s=0.0)
-            return _command(st.pos, st.quat, k_force, k_rot, press), st
+            return command_action(st.pos, st.quat, k_force, k_rot, press), st
         s = st.s + prog.spiral_speed * DT
         xy, r = spiral_point(np.asarray(obs["hole_nominal_pos"], dtype=float)[:2], s, prog.spiral_pitch)
         if r > prog.spiral_max_radius:
             s = 0.0
         pos = np.r_[xy, st.pos[2]]
-        action = _command(pos, st.quat, k_force, k_rot, press)
+        action = command_action(pos, st.quat, k_force, k_rot, press)
         dropped = f[2] < prog.drop_fraction * prog.contact_force
         caught = lateral - st.lateral0 > prog.lateral_threshold
         if dropped or caught:
@@ -327,7 +302,8 @@ class PegInHolePolicy:
         if above or below:  # search again from above the mouth
             pos = np.r_[tcp_pos[:2], max(tcp_pos[2], mouth_z) + p.retry_lift]
             retry = PegState(Phase.APPROACH, pos, st.quat)
-            return _command(pos, st.quat, np.full(3, self.program.stiffness_pos), self.program.stiffness_rot), retry
+            prog = self.program
+            return command_action(pos, st.quat, np.full(3, prog.stiffness_pos), prog.stiffness_rot), retry
         wrench = np.asarray(obs["wrench"], dtype=float)
         M = st.torque + min(1.0, DT / p.torque_filter_time) * (tip_torque(wrench, self.sensor_to_tip)[:2] - st.torque)
         phase = st.phase
@@ -349,7 +325,7 @@ class PegInHolePolicy:
         pos = tcp_pos + axes @ lead
         k_pos = np.array([p.stiffness_lateral, p.stiffness_lateral, 0.0])
         push = np.r_[self.push * getattr(self, "_axis", R_tcp[:, 2]), 0.0, 0.0, 0.0]
-        action = _command(pos, quat, k_pos, p.stiffness_rot, push, frame=tcp_quat)
+        action = command_action(pos, quat, k_pos, p.stiffness_rot, push, frame=tcp_quat)
         return action, dataclasses.replace(st, phase=phase, pos=pos, quat=quat, integral=integral, torque=M)
 
     # -- save / load ---------------------------------------------------------------------------------------------
