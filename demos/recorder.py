@@ -97,7 +97,9 @@ class RobotLogWrapper(gym.Wrapper):
 class EpisodeLog(gym.Wrapper):
     """Accumulates the episodes run through it as Minari ``EpisodeBuffer``s (observations stacked per key).
 
-    Minari's own ``DataCollector`` needs jax; this does the same bookkeeping with numpy.
+    Minari's own ``DataCollector`` needs jax; this does the same bookkeeping with numpy. Each episode's reset
+    ``seed`` and ``options`` (those not ``None``) go into its Minari metadata, so an episode can be reset again
+    (``dataset.storage.get_episode_metadata``; RL replays demos in the agent's env with them, ``policies.rl``).
     """
 
     def __init__(self, env: gym.Env) -> None:
@@ -108,7 +110,9 @@ class EpisodeLog(gym.Wrapper):
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         self._flush()
         obs, info = self.env.reset(seed=seed, options=options)
-        self._cur = {"seed": seed, "obs": [obs], "act": [], "rew": [], "term": [], "trunc": [], "info": [info]}
+        kept = {k: v for k, v in (options or {}).items() if v is not None}  # HDF5 attributes cannot hold None
+        self._cur = {"seed": seed, "options": kept or None, "obs": [obs], "act": [], "rew": [], "term": [],
+                     "trunc": [], "info": [info]}
         return obs, info
 
     def step(self, action):
@@ -133,6 +137,7 @@ class EpisodeLog(gym.Wrapper):
             EpisodeBuffer(
                 id=len(self.episodes),
                 seed=cur["seed"],
+                options=cur["options"],
                 observations=stack(cur["obs"]),
                 actions=np.stack(cur["act"]),
                 rewards=cur["rew"],
