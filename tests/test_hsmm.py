@@ -8,7 +8,7 @@ from scipy.optimize import linear_sum_assignment
 from scipy.stats import multivariate_normal
 
 import policies
-from policies.models import quaternion
+from policies.models import hsmm, quaternion
 from policies.models.hsmm import (
     BeliefRegressor,
     HiddenSemiMarkovModel,
@@ -170,6 +170,22 @@ def test_em_full_topology_recovers_transitions():
     s, d = np.concatenate(states), np.concatenate(lengths)
     empirical = [d[s == i].mean() for i in range(3)]
     np.testing.assert_allclose(model.duration_means[perm], empirical, atol=1.0)
+
+
+@pytest.mark.parametrize("topology", ["left-to-right", "full"])
+def test_em_batched_across_demos_equals_one_demo_at_a_time(monkeypatch, topology):
+    """The E-step runs demos of different lengths side by side; alone (batches of one) it gives the same fit."""
+    true = _chain_model() if topology == "left-to-right" else _cyclic_model()
+    rng = np.random.default_rng(1)
+    demos = [true.sample(rng, None if topology == "left-to-right" else 300)[0] for _ in range(4)]
+    demos[1] = demos[1][:-7]  # lengths differ (the chain model's already do)
+    fit = lambda: fit_hsmm(demos, true.n_states, true.pose_idx, topology=topology, max_iter=5)  # noqa: E731
+    together = fit()
+    monkeypatch.setattr(hsmm, "_BATCH_BYTES", 1)
+    alone = fit()
+    for key, value in together.to_arrays().items():
+        np.testing.assert_allclose(value, alone.to_arrays()[key], rtol=1e-9, atol=1e-12, err_msg=key)
+    assert together.score(demos) == pytest.approx(alone.score(demos), rel=1e-12)
 
 
 def test_forward_belief_follows_true_state_on_held_out_sequence():

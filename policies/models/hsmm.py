@@ -245,11 +245,8 @@ class HiddenSemiMarkovModel:
         """Total log-likelihood ``sum_k log p(Z_k | lambda)`` (nats) of observation sequences ``(T_k, d)``."""
         chain = _Chain.of(self)
         density = _GaussianLogDensity(self.means, self.covariances)
-        total = 0.0
-        for k, Z in enumerate(demos):
-            logb = density.batch(self._check_sequence(Z, f"demos[{k}]"))
-            total += _forward_backward(chain, logb, k, smooth=False).log_likelihood
-        return total
+        logbs = [density.batch(self._check_sequence(Z, f"demos[{k}]")) for k, Z in enumerate(demos)]
+        return _forward_backward(chain, logbs, smooth=False).log_likelihood
 
     def sample(self, rng: np.random.Generator, n_steps: int | None = None) -> tuple[np.ndarray, np.ndarray]:
         """Draw one sequence: states ``~ pi, A``, durations ``~ p^D``, observations ``~ N(mu_s, Sigma_s)``.
@@ -340,87 +337,131 @@ class _Chain:
 
 @dataclass(frozen=True)
 class _Posteriors:
-    """E-step output for one sequence (``None`` fields when only the likelihood was asked for)."""
+    """E-step output summed over a set of sequences (``None`` fields when only the likelihood was asked for)."""
 
-    log_likelihood: float
-    occupancy: np.ndarray | None = None  # (T, N) P(s_t = i | Z)
-    starts: np.ndarray | None = None  # (N,) P(first segment is i | Z)
+    log_likelihood: float  # sum_k log p(Z_k | lambda)
+    occupancy: list[np.ndarray] | None = None  # per sequence, (T_k, N) P(s_t = i | Z_k)
+    starts: np.ndarray | None = None  # (N,) expected first segments of i
     transitions: np.ndarray | None = None  # (N, N) expected i -> j transitions
     durations: np.ndarray | None = None  # (N, t_max) expected segments of i lasting u ticks
 
 
-def _forward_backward(chain: _Chain, logb: np.ndarray, index: int, smooth: bool = True) -> _Posteriors:
-    """Scaled forward(-backward) of one sequence with per-tick log emissions ``logb (T, N)``.
+_BATCH_BYTES = 2**29  # forward variables of a batch of sequences kept for its backward pass (512 MiB)
+
+
+def _forward_backward(chain: _Chain, logbs: Sequence[np.ndarray], smooth: bool = True) -> _Posteriors:
+    """Scaled forward(-backward) of sequences with per-tick log emissions ``logbs[k] (T_k, N)``, summed over them.
+
+    The sequences run side by side, longest first, in batches whose forward variables fit in ``_BATCH_BYTES``:
+    one numpy operation per tick covers a whole batch (the sequences still running at a tick are a prefix of it).
+    """
+    order = np.argsort([-len(logb) for logb in logbs], kind="stable")
+    size = max(1, _BATCH_BYTES // (8 * chain.end.size * len(logbs[order[0]])))
+    groups = np.split(order, range(size, len(order), size))
+    batches = [_batch_forward_backward(chain, logbs, ks, smooth) for ks in groups]
+    total = sum(p.log_likelihood for p in batches)
+    if not smooth:
+        return _Posteriors(total)
+    occupancy = [np.empty(0)] * len(logbs)
+    for ks, p in zip(groups, batches, strict=True):
+        for k, occ in zip(ks, p.occupancy, strict=True):
+            occupancy[k] = occ
+    return _Posteriors(
+        total,
+        occupancy=occupancy,
+        starts=sum(p.starts for p in batches),
+        transitions=sum(p.transitions for p in batches),
+        durations=sum(p.durations for p in batches),
+    )
+
+
+def _batch_forward_backward(chain: _Chain, logbs: Sequence[np.ndarray], ks: np.ndarray, smooth: bool) -> _Posteriors:
+    """:func:`_forward_backward` of the sequences ``logbs[k]``, ``k in ks`` (longest first), run side by side.
 
     Forward (seed 003 eq. 8 on the full observation): ``alpha_t(i, u)`` normalised to sum 1 each tick by the
     scale ``c_t``. Backward: ``beta_t`` scaled by the same ``c_{t+1}``, so ``alpha_t beta_t`` is the
-    posterior.
+    posterior. Every quantity below carries a leading sequence axis ``k``; a sequence's ticks past its end are
+    padding that no operation reads.
     """
-    T, n = logb.shape
-    D = chain.end.shape[1]
-    shift = logb.max(axis=1)
-    b = np.exp(np.maximum(logb - shift[:, None], _LOG_EMISSION_FLOOR))
+    lengths = np.array([len(logbs[k]) for k in ks])
+    K, T, (n, D) = len(ks), int(lengths[0]), chain.end.shape
+    running = (lengths[None, :] > np.arange(T + 1)[:, None]).sum(axis=1)  # sequences still running at tick t
+    shift, b = np.zeros((T, K)), np.ones((T, K, n))
+    for j, k in enumerate(ks):
+        shift[: lengths[j], j] = logbs[k].max(axis=1)
+        b[: lengths[j], j] = np.exp(np.maximum(logbs[k] - shift[: lengths[j], j, None], _LOG_EMISSION_FLOOR))
     A, end, cont = chain.transition, chain.end, chain.cont
-    alpha = np.empty((T, n, D))
-    ends = np.empty((T, n))
-    scale = np.empty(T)
-    pred = np.zeros((n, D))
-    pred[:, 0] = chain.initial
+    alpha = np.empty((T, K, n, D))
+    ends = np.zeros((T, K, n))
+    scale = np.ones((T, K))
+    pred = np.zeros((K, n, D))
+    pred[:, :, 0] = chain.initial
     for t in range(T):
-        a = np.multiply(pred, b[t][:, None], out=alpha[t])
-        scale[t] = a.sum()
-        if not scale[t] > 0.0:
-            raise ValueError(f"demos[{index}] is impossible under the model at tick {t} (zero likelihood)")
-        a /= scale[t]
-        ends[t] = np.einsum("iu,iu->i", a, end)
-        pred = np.empty((n, D))
-        np.multiply(a[:, :-1], cont[:, :-1], out=pred[:, 1:])
-        pred[:, 0] = ends[t] @ A
-    final = ends[-1] * chain.final
-    norm = final.sum()
-    if not norm > 0.0:
-        raise ValueError(f"demos[{index}] cannot end at tick {T} under the model (zero likelihood)")
-    log_likelihood = float(np.log(scale).sum() + shift.sum() + np.log(norm))
+        m = running[t]
+        c = np.einsum("kiu,ki->k", pred[:m], b[t, :m], out=scale[t, :m])
+        if not np.all(c > 0.0):
+            k = ks[np.argmin(c > 0.0)]
+            raise ValueError(f"demos[{k}] is impossible under the model at tick {t} (zero likelihood)")
+        a = np.multiply(pred[:m], (b[t, :m] / c[:, None])[:, :, None], out=alpha[t, :m])
+        np.einsum("kiu,iu->ki", a, end, out=ends[t, :m])
+        np.multiply(a[:, :, :-1], cont[:, :-1], out=pred[:m, :, 1:])
+        pred[:m, :, 0] = ends[t, :m] @ A
+    final = ends[lengths - 1, np.arange(K)] * chain.final
+    norm = final.sum(axis=1)
+    if not np.all(norm > 0.0):
+        j = np.argmin(norm > 0.0)
+        raise ValueError(f"demos[{ks[j]}] cannot end at tick {lengths[j]} under the model (zero likelihood)")
+    log_likelihood = float(np.log(scale).sum() + shift.sum() + np.log(norm).sum())
     if not smooth:
         return _Posteriors(log_likelihood)
 
-    b_scaled = np.minimum(b / scale[:, None], 1e100)
-    beta = np.empty((T, n, D))
-    beta[-1] = end * (chain.final / norm)[:, None]
+    b_scaled = np.minimum(b / scale[:, :, None], 1e100)
     # start[t, j] = b_{t+1}(j) beta_{t+1}(j, 1) / c_{t+1}: value of starting j at t + 1 (0 at the last tick);
     # leave[t, i] = sum_j a_ij start[t, j]: value of ending a segment of i at t (end weight at the last tick).
     # Emissions are divided by the forward scale c_{t+1}, so the entries the forward pass supports are O(1). With
     # very peaked emissions c_{t+1} reaches 1e-300 and states the forward pass cannot reach get b / c ~ 1e300:
     # the textbook recursion overflowed on 10 x 1500-tick 19-D demos with 1 % noise. Those entries are clipped
-    # (they only meet alpha ~ 1 / (b / c) in any posterior), beta_t is renormalised to max 1 every tick and each
-    # posterior of tick t is divided by z_t = sum alpha_t beta_t taken before that renormalisation.
-    start = np.zeros((T, n))
-    leave = np.empty((T, n))
-    leave[-1] = chain.final / norm
-    z = np.ones(T)
-    for t in range(T - 2, -1, -1):
-        w = beta[t + 1] * b_scaled[t + 1][:, None]
-        start[t] = w[:, 0]
-        leave[t] = A @ start[t]
-        bt = beta[t]
-        np.multiply(cont[:, :-1], w[:, 1:], out=bt[:, :-1])
-        bt[:, -1] = 0.0
-        bt += end * leave[t][:, None]
-        z[t] = np.einsum("iu,iu->", alpha[t], bt)
-        if not (np.isfinite(z[t]) and z[t] > 0.0):
-            raise ValueError(f"demos[{index}]: backward pass lost all probability at tick {t}")
-        peak = bt.max()
-        bt /= peak
-        z[t] /= peak
-        start[t] /= peak
-        leave[t] /= peak
-    occupancy = np.einsum("tiu,tiu->ti", alpha, beta) / z[:, None]
+    # (they only meet alpha ~ 1 / (b / c) in any posterior), beta_t is renormalised to max 1 every tick (the division
+    # by its peak is folded into the next tick's emission factor g) and each posterior of tick t is divided by
+    # z_t = sum alpha_t beta_t taken before that renormalisation (z = 1 at a sequence's last tick).
+    last_leave = chain.final / norm[:, None]
+    beta, work, ends_term = np.empty((K, n, D)), np.empty((K, n, D)), np.empty((K, n, D))
+    peak = np.ones(K)  # beta_{t+1} is stored unnormalised; dividing by its peak is folded into the next step
+    occupancy, start_z = np.zeros((T, K, n)), np.zeros((T, K, n))
+    durations = np.zeros((n, D))
+    for t in range(T - 1, -1, -1):
+        m, c = running[t], running[t + 1]  # running at t; of those, continuing at t + 1 (the rest end at t)
+        bt, leave = work[:m], np.empty((m, n))
+        if c:
+            g = b_scaled[t + 1, :c] / peak[:c, None]
+            start = beta[:c, :, 0] * g
+            leave[:c] = start @ A.T
+            np.multiply(beta[:c, :, 1:], cont[:, :-1], out=bt[:c, :, :-1])
+            bt[:c, :, :-1] *= g[:, :, None]
+            bt[:c, :, -1] = 0.0
+        leave[c:] = last_leave[c:m]
+        np.multiply(end, leave[:, :, None], out=ends_term[:m])
+        bt[:c] += ends_term[:c]
+        bt[c:] = ends_term[c:m]
+        occ = np.einsum("kiu,kiu->ki", alpha[t, :m], bt, out=occupancy[t, :m])
+        z = occ.sum(axis=1)
+        z[c:] = 1.0
+        ok = np.isfinite(z) & (z > 0.0)
+        if not ok.all():
+            raise ValueError(f"demos[{ks[np.argmin(ok)]}]: backward pass lost all probability at tick {t}")
+        occ /= z[:, None]
+        if c:
+            start_z[t, :c] = start / z[:c, None]
+        durations += np.einsum("kiu,ki->iu", alpha[t, :m], leave / z[:, None])
+        peak[:c] = bt[:c].max(axis=(1, 2))
+        peak[c:m] = 1.0
+        beta, work = work, beta
     return _Posteriors(
         log_likelihood,
-        occupancy=occupancy,
-        starts=occupancy[0],
-        transitions=A * (ends.T @ (start / z[:, None])),
-        durations=end * np.einsum("tiu,ti->iu", alpha, leave / z[:, None]),
+        occupancy=[occupancy[: lengths[j], j] for j in range(K)],
+        starts=occupancy[0].sum(axis=0),
+        transitions=A * np.einsum("tki,tkj->ij", ends, start_z),
+        durations=end * durations,
     )
 
 
@@ -613,17 +654,14 @@ def fit_hsmm(
     for _ in range(max_iter):
         chain = _Chain.of(model)
         density = _GaussianLogDensity(model.means, model.covariances)
-        posts = [_forward_backward(chain, density.batch(Z), k) for k, Z in enumerate(demos)]
-        total = sum(p.log_likelihood for p in posts)
-        starts = sum(p.starts for p in posts)
-        initial = model.initial if topology == "left-to-right" else starts / starts.sum()
-        transition = _normalise_transitions(sum(p.transitions for p in posts), allowed)
+        post = _forward_backward(chain, [density.batch(Z) for Z in demos])
+        total = post.log_likelihood
+        initial = model.initial if topology == "left-to-right" else post.starts / post.starts.sum()
+        transition = _normalise_transitions(post.transitions, allowed)
         means, covs = _weighted_gaussians(
-            X, np.concatenate([p.occupancy for p in posts]), reg, (model.means, model.covariances)
+            X, np.concatenate(post.occupancy), reg, (model.means, model.covariances)
         )
-        dur = _duration_moments(
-            sum(p.durations for p in posts), min_duration_var, (model.duration_means, model.duration_vars)
-        )
+        dur = _duration_moments(post.durations, min_duration_var, (model.duration_means, model.duration_vars))
         model = HiddenSemiMarkovModel(initial, transition, means, covs, *dur, t_max, *index_sets)
         if total - previous < tol * len(X):
             break
