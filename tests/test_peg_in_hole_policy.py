@@ -127,9 +127,10 @@ def test_phases_follow_a_scripted_force_and_torque_trace(policy):
     assert st.phase == Phase.PRESS
     _, st = pol.predict(_obs(0.1005, 8.0, t=1.4), st)  # settled: spiral search
     assert st.phase == Phase.SPIRAL
-    _, st = pol.predict(_obs(0.1005, 7.0, t=1.5), st)
+    for k, fz in enumerate([10.0, 2.5, 9.0] * 5):  # the peg chatters on the face: a trough is no drop
+        _, st = pol.predict(_obs(0.1005, fz, t=1.4 + k * DT), st)
     assert st.phase == Phase.SPIRAL and st.s > 0
-    _, st = pol.predict(_obs(0.099, 1.0, t=1.6), st)  # F_z drops: the peg fell into the mouth
+    st = _drop(pol, st, 1.6)  # F_z drops and stays down: the peg fell into the mouth
     assert st.phase == Phase.MACRO
     for k in range(20):  # a large torque about the tip: macro adjustment goes on
         _, st = pol.predict(_obs(0.099, 8.0, torque=(1.0, 0.0), t=1.6 + k * DT), st)
@@ -137,8 +138,44 @@ def test_phases_follow_a_scripted_force_and_torque_trace(policy):
     for k in range(60):  # the torque fades (filtered): micro adjustment
         _, st = pol.predict(_obs(0.098, 8.0, torque=(0.01, 0.0), t=2.0 + k * DT), st)
     assert st.phase == Phase.MICRO
-    _, st = pol.predict(_obs(0.106, 0.0, t=3.0), st)  # out of the hole: search again
+    _, st = pol.predict(_obs(0.106, 0.0, t=3.0), st)  # out of the hole: back above the mouth, search again
+    assert st.phase == Phase.RETREAT
+    for k in range(200):
+        obs = _obs(float(st.pos[2]), 0.0, t=3.0 + k * DT)
+        obs["tcp_pos"] = st.pos.copy()  # the servo follows its target
+        _, st = pol.predict(obs, st)
+        if st.phase != Phase.RETREAT:
+            break
     assert st.phase == Phase.APPROACH
+    np.testing.assert_allclose(st.pos, [0.45, 0.10, 0.11])  # retry_lift above the nominal mouth
+    assert (k + 2) * DT == pytest.approx(0.004 / 0.02, abs=DT)  # 4 mm up at retreat_speed (steps: retry + k + 1)
+
+
+def _drop(pol: PegInHolePolicy, st, t: float):
+    """Feed the spiral a lasting drop of F_z to 1 N (10 steps, the peg in the mouth); the state after it."""
+    for k in range(10):
+        _, st = pol.predict(_obs(0.099, 1.0, t=t + k * DT), st)
+        if st.phase != Phase.SPIRAL:
+            break
+    return st
+
+
+def test_the_peg_sliding_across_the_face_is_no_insertion(policy):
+    """Phases 3-4 hand back to the search when the tip moves a hole diameter across the peg from where the spiral
+    stopped (sliding over the block face), but not when it moves that far along the peg (inserting)."""
+    pol = policy.with_controller("D")
+    st = None
+    for k, obs in enumerate([_obs(0.13, 0.0), _obs(0.1005, 3.0, t=1.0), _obs(0.1005, 8.0, t=1.4)]):
+        _, st = pol.predict(obs, st, k == 0)
+    st = _drop(pol, st, 1.5)
+    assert st.phase == Phase.MACRO
+    deeper = _obs(0.099 - 0.011, 8.0, t=1.7)
+    _, inserting = pol.predict(deeper, st)
+    assert inserting.phase in (Phase.MACRO, Phase.MICRO)  # adjusting goes on
+    across = _obs(0.099, 8.0, t=1.7)
+    across["tcp_pos"] = st.anchor + [0.011, 0.0, 0.0]
+    _, sliding = pol.predict(across, st)
+    assert sliding.phase == Phase.RETREAT
 
 
 def test_macro_phase_turns_the_peg_with_the_torque(policy):
@@ -147,7 +184,7 @@ def test_macro_phase_turns_the_peg_with_the_torque(policy):
     st = None
     for k, obs in enumerate([_obs(0.13, 0.0), _obs(0.1005, 3.0, t=1.0), _obs(0.1005, 8.0, t=1.4)]):
         _, st = pol.predict(obs, st, k == 0)
-    _, st = pol.predict(_obs(0.099, 1.0, t=1.5), st)
+    st = _drop(pol, st, 1.5)
     q0 = st.quat.copy()
     for k in range(10):
         _, st = pol.predict(_obs(0.099, 8.0, torque=(2.0, 0.0), t=1.5 + k * DT), st)

@@ -51,9 +51,13 @@ Choices where the paper is silent or does not transfer (deliberate):
 * Orientation servo: the integrated target is held by a 30 N m/rad rotational spring (as the teachers' free-drive)
   and kept within ``max_angular_lead`` (1 rad, a safety bound only; with the unfiltered torque 0.15 and 1 rad
   left the start above equally stuck) of the TCP orientation.
+* The spiral's stop test reads the sensed force low-pass filtered (``search_filter_time`` = 25 ms): the peg on its
+  sprung mount chatters on the block face at ~40 Hz, and the raw F_z's troughs read as the "sudden decrease".
 * If the peg leaves the hole in phases 3-4 (the TCP more than ``retry_height`` above the nominal mouth, or deeper
-  than the hole's nominal depth: it slid off the block) the policy lifts it above the mouth and searches again, as
-  the teacher's person hands back to the robot program.
+  than the hole's nominal depth: it slid off the block, or ``retry_slide`` hole diameters across the peg axis from
+  ``X_d``: it slides over the block face) the policy retreats (``RETREAT``: up, then across, at ``retreat_speed``)
+  to ``retry_lift`` above the nominal mouth and searches again, as the teacher's person hands back to the robot
+  program.
 
 Units: m, s, N, N m, rad; base frame unless stated. The policy reads only :data:`POLICY_KEYS`.
 """
@@ -86,13 +90,15 @@ _M_IDX, _W_IDX = (0, 1), (2, 3)
 
 
 class Phase(IntEnum):
-    """Execution phases of seed 000 sec. 4.2.3 (phase 1 split into the approach and the settling press)."""
+    """Execution phases of seed 000 sec. 4.2.3 (phase 1 split into the approach and the settling press), and the
+    retreat above the nominal mouth after the peg left the hole."""
 
     APPROACH = 0
     PRESS = 1
     SPIRAL = 2
     MACRO = 3
     MICRO = 4
+    RETREAT = 5
 
 
 def gamma(alpha: np.ndarray | float) -> np.ndarray | float:
@@ -134,21 +140,28 @@ class InsertionParams:
     max_angular_lead: float = 1.0  # rad
     torque_filter_time: float = 0.05  # s, first-order low-pass of M before the controllers read it
     retry_height: float = 0.004  # m above the nominal mouth (or below the nominal hole floor): the peg left the hole
-    retry_lift: float = 0.010  # m
+    retry_slide: float = 1.0  # nominal hole diameters the TCP moved across from X_d: the peg left the hole
+    retry_lift: float = 0.010  # m above the nominal mouth, where the search starts again
+    retreat_speed: float = 0.02  # m/s, of the retreat's target
+    search_filter_time: float = 0.025  # s, first-order low-pass of the force the spiral's stop test reads
 
 
 @dataclass(frozen=True)
 class PegState:
-    """The policy's recurrent state. ``phase``; ``pos``/``quat`` the commanded target pose; ``t_phase`` when the
-    phase began (s); ``s`` the spiral's arc length (m); ``lateral0`` the lateral force at the spiral's start (N);
-    ``anchor`` ``X_d`` (3,) where the hole was found; ``integral`` (2,) the lateral force integral (N s)."""
+    """The policy's recurrent state. ``phase``; ``pos``/``quat`` the commanded target pose; ``home_quat`` the robot
+    program's orientation (the start's); ``t_phase`` when the phase began (s); ``s`` the spiral's arc length (m);
+    ``lateral0`` the lateral force at the spiral's start (N); ``force`` (3,) the low-pass filtered base-frame force
+    of phases 1-2 (N); ``anchor`` ``X_d`` (3,) where the hole was found; ``integral`` (2,) the lateral force integral
+    (N s); ``torque`` (2,) the low-pass filtered tip torque of phases 3-4 (N m)."""
 
     phase: Phase
     pos: np.ndarray
     quat: np.ndarray
+    home_quat: np.ndarray
     t_phase: float = 0.0
     s: float = 0.0
     lateral0: float = 0.0
+    force: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(3))
     anchor: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(3))
     integral: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(2))
     torque: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(2))
@@ -227,23 +240,35 @@ class PegInHolePolicy:
         tcp_pos = np.asarray(observation["tcp_pos"], dtype=float)
         tcp_quat = np.asarray(observation["tcp_quat"], dtype=float)
         if state is None or bool(np.any(episode_start)):
-            state = PegState(Phase.APPROACH, tcp_pos.copy(), tcp_quat.copy())
-        if state.phase in (Phase.APPROACH, Phase.PRESS, Phase.SPIRAL):
+            state = PegState(Phase.APPROACH, tcp_pos.copy(), tcp_quat.copy(), tcp_quat.copy())
+        if state.phase in (Phase.APPROACH, Phase.PRESS, Phase.SPIRAL, Phase.RETREAT):
             return self._search(observation, state, tcp_pos)
         return self._insert(observation, state, tcp_pos, tcp_quat)
 
     # -- phases 1-2: the robot program -------------------------------------------------------------------------
     def _search(self, obs: Mapping[str, np.ndarray], st: PegState, tcp_pos: np.ndarray) -> tuple[np.ndarray, PegState]:
-        """Approach, press and Archimedean spiral search (seed 000 sec. 4.2.3 phases i-ii, Fig. 14a-c)."""
+        """Approach, press and Archimedean spiral search (seed 000 sec. 4.2.3 phases i-ii, Fig. 14a-c), and the
+        retreat to the start of the search.
+
+        The spiral stops "when the z axis value of the force sensor decreased suddenly or x and y axis force value
+        was above a certain threshold" (:class:`demos.peg_teacher.RobotProgram`'s thresholds), tested on the force
+        low-pass filtered with ``search_filter_time``: pressed on the block face the peg on its sprung mount chatters
+        at about 40 Hz (F_z 2.6-11 N at 8 N mean for the 8 mm peg; 5-10 N for the heavier 10 mm one), and the raw
+        F_z's troughs crossed 40 % of the press force on the face, a false "drop" on 6 of hole 5's 9 grid starts.
+        """
         prog = self.program
         t = float(np.asarray(obs["time"]).reshape(-1)[0])
-        f = np.asarray(obs["wrench_world"], dtype=float)
+        f_raw = np.asarray(obs["wrench_world"], dtype=float)[:3]
+        f = st.force + min(1.0, DT / self.params.search_filter_time) * (f_raw - st.force)
+        st = dataclasses.replace(st, force=f)
         lateral = float(np.hypot(f[0], f[1]))
-        k_rot = prog.stiffness_rot
+        k_rot, k_stiff = prog.stiffness_rot, np.full(3, prog.stiffness_pos)
+        if st.phase == Phase.RETREAT:
+            return self._retreat(obs, st, tcp_pos)
         if st.phase == Phase.APPROACH:
             pos = st.pos + np.array([0.0, 0.0, -prog.approach_speed * DT])
-            action = command_action(pos, st.quat, np.full(3, prog.stiffness_pos), k_rot)
-            if f[2] > prog.touch_threshold:
+            action = command_action(pos, st.quat, k_stiff, k_rot)
+            if f_raw[2] > prog.touch_threshold:
                 return action, dataclasses.replace(st, phase=Phase.PRESS, pos=tcp_pos.copy(), t_phase=t)
             return action, dataclasses.replace(st, pos=pos)
         press = np.array([0.0, 0.0, -prog.contact_force, 0.0, 0.0, 0.0])
@@ -261,11 +286,27 @@ class PegInHolePolicy:
         dropped = f[2] < prog.drop_fraction * prog.contact_force
         caught = lateral - st.lateral0 > prog.lateral_threshold
         if dropped or caught:
-            found = PegState(
-                Phase.MACRO, tcp_pos.copy(), np.asarray(obs["tcp_quat"], dtype=float).copy(), t, anchor=tcp_pos.copy()
-            )
+            tcp_quat = np.asarray(obs["tcp_quat"], dtype=float).copy()
+            found = PegState(Phase.MACRO, tcp_pos.copy(), tcp_quat, st.home_quat, t, anchor=tcp_pos.copy())
             return action, found
         return action, dataclasses.replace(st, pos=pos, s=s)
+
+    def _retreat(self, obs: Mapping[str, np.ndarray], st: PegState, tcp_pos: np.ndarray) -> tuple[np.ndarray, PegState]:
+        """Back to where the search starts, ``retry_lift`` above the nominal mouth in the robot program's orientation:
+        the target rises first, then moves across, at ``retreat_speed`` (a step of the stiff servo's target to there,
+        up to 4 cm once the peg slid off the block, jerked the tool so that its inertia read as a touch)."""
+        prog = self.program
+        goal = np.asarray(obs["hole_nominal_pos"], dtype=float) + np.array([0.0, 0.0, self.params.retry_lift])
+        step = self.params.retreat_speed * DT
+        pos = st.pos.copy()
+        if pos[2] < goal[2]:
+            pos[2] = min(goal[2], pos[2] + step)
+        else:
+            pos[:2] += _clip_norm(goal[:2] - pos[:2], step)
+        action = command_action(pos, st.home_quat, np.full(3, prog.stiffness_pos), prog.stiffness_rot)
+        if np.allclose(pos, goal) and float(np.linalg.norm(tcp_pos - goal)) < 0.001:
+            return action, PegState(Phase.APPROACH, goal, st.home_quat, st.home_quat)
+        return action, dataclasses.replace(st, pos=pos)
 
     # -- phases 3-4: orientation adjustment under force control -------------------------------------------------
     def completion_rate(self, obs: Mapping[str, np.ndarray], tcp_pos: np.ndarray, R: np.ndarray) -> float:
@@ -297,13 +338,15 @@ class PegInHolePolicy:
     ) -> tuple[np.ndarray, PegState]:
         p = self.params
         mouth_z = float(obs["hole_nominal_pos"][2])
+        diameter, depth = (float(v) for v in obs["hole_nominal_size"])
         above = tcp_pos[2] > mouth_z + p.retry_height  # popped out of the hole
-        below = tcp_pos[2] < mouth_z - float(obs["hole_nominal_size"][1]) - p.retry_height  # slipped off the block
-        if above or below:  # search again from above the mouth
-            pos = np.r_[tcp_pos[:2], max(tcp_pos[2], mouth_z) + p.retry_lift]
-            retry = PegState(Phase.APPROACH, pos, st.quat)
-            prog = self.program
-            return command_action(pos, st.quat, np.full(3, prog.stiffness_pos), prog.stiffness_rot), retry
+        below = tcp_pos[2] < mouth_z - depth - p.retry_height  # slipped off the block
+        axis = quaternion.to_matrix(tcp_quat)[:, 2]
+        moved = tcp_pos - st.anchor
+        across = moved - (moved @ axis) * axis  # inserting moves the tip along the peg; sliding on the face, across
+        slid = float(np.sqrt(across @ across)) > p.retry_slide * diameter
+        if above or below or slid:  # search again from above the mouth
+            return self._retreat(obs, PegState(Phase.RETREAT, tcp_pos.copy(), st.home_quat, st.home_quat), tcp_pos)
         wrench = np.asarray(obs["wrench"], dtype=float)
         M = st.torque + min(1.0, DT / p.torque_filter_time) * (tip_torque(wrench, self.sensor_to_tip)[:2] - st.torque)
         phase = st.phase
@@ -324,7 +367,7 @@ class PegInHolePolicy:
         integral = (lead - axes.T @ (st.anchor - tcp_pos) - p.kp_lateral * f) / p.ki_lateral  # anti-windup
         pos = tcp_pos + axes @ lead
         k_pos = np.array([p.stiffness_lateral, p.stiffness_lateral, 0.0])
-        push = np.r_[self.push * getattr(self, "_axis", R_tcp[:, 2]), 0.0, 0.0, 0.0]
+        push = np.r_[self.push * R_tcp[:, 2], 0.0, 0.0, 0.0]
         action = command_action(pos, quat, k_pos, p.stiffness_rot, push, frame=tcp_quat)
         return action, dataclasses.replace(st, phase=phase, pos=pos, quat=quat, integral=integral, torque=M)
 
