@@ -15,7 +15,8 @@ teacher's 50 kN/m replay did. Ground-truth fields such as
 
 :func:`write_dataset` builds the dataset in a temporary folder next to the destination and renames it into place,
 so an interrupted recording leaves no partial dataset behind; it refuses to replace an existing dataset unless
-``overwrite=True``. The env's ``gym.make`` keywords (robot, action mode and rate, the task variant) are stored with
+``overwrite=True``. Its numeric arrays are gzip-compressed, losslessly (:func:`_compress_storage`; Minari reads
+them unchanged). The env's ``gym.make`` keywords (robot, action mode and rate, the task variant) are stored with
 the dataset (Minari's ``env_spec``): :func:`recorded_keywords` reads them back, and :func:`load_dataset` checks the
 ones a caller expects, so a fit cannot mix up datasets of different robots or variants. :func:`load_dataset` reads
 every episode once when it opens a dataset and fails there, with the path and the reason, on a broken one.
@@ -166,6 +167,47 @@ def _datasets_root(root: Path):
             os.environ["MINARI_DATASETS_PATH"] = old
 
 
+_GZIP = {"compression": "gzip", "compression_opts": 4, "shuffle": True}  # lossless; plain h5py reads it
+
+
+def _compress_storage(storage) -> None:
+    """Rewrite a Minari HDF5 storage with its numeric arrays gzip-compressed, then update its recorded size.
+
+    Lossless: the same groups, arrays (values, dtypes, shapes) and attributes; Minari's reader (h5py) decompresses
+    transparently, and uncompressed datasets recorded before stay readable as they are. Each array is one chunk
+    (Minari reads episodes whole), byte-shuffled before deflate. Measured on the default Polish job (90 demos,
+    93k steps): 202.5 MB -> 37.3 MB; the float64 sensor columns shrink ~1.2x, the per-episode constant task inputs
+    (Polish's 32-point path and its normals, repeated on every step) 120-240x, so they cost about one copy per
+    episode while every reader still sees them per step. The file uses the HDF5 1.10 format (compact chunk
+    indices; any h5py >= 3 reads it).
+    """
+    import h5py
+
+    if storage.FORMAT != "hdf5":
+        raise ValueError(f"only Minari's hdf5 storage is compressed, this one is {storage.FORMAT!r}")
+    path = Path(storage.data_path) / "main_data.hdf5"
+    tmp = path.with_name(f".{path.name}.tmp")
+    with h5py.File(path, "r") as src, h5py.File(tmp, "w", libver=("v110", "latest"), track_order=True) as dst:
+        _copy_compressed(src, dst)
+    os.replace(tmp, path)
+    storage.update_metadata({"dataset_size": storage.get_size()})
+
+
+def _copy_compressed(src, dst) -> None:
+    """Copy h5py group ``src`` into empty group ``dst``: attributes, subgroups, arrays (numeric ones compressed)."""
+    import h5py
+
+    dst.attrs.update(src.attrs)
+    for name, item in src.items():
+        if isinstance(item, h5py.Group):
+            _copy_compressed(item, dst.create_group(name, track_order=True))
+            continue
+        data = item[()]
+        numeric = data.ndim > 0 and data.size > 0 and data.dtype.kind in "biufc"
+        copy = dst.create_dataset(name, data=data, **({"chunks": data.shape, **_GZIP} if numeric else {}))
+        copy.attrs.update(item.attrs)
+
+
 def write_dataset(
     env: gym.Env,
     run_episodes: Callable[[gym.Env], None],
@@ -197,7 +239,7 @@ def write_dataset(
     tmp_root = Path(tempfile.mkdtemp(prefix=".recording-", dir=root))  # mode 0700; only its content is kept
     try:
         with _datasets_root(tmp_root):
-            minari.create_dataset_from_buffers(
+            recorded = minari.create_dataset_from_buffers(
                 dataset_id=dataset_id,
                 buffer=buffers,
                 env=env.spec,
@@ -208,6 +250,7 @@ def write_dataset(
                 action_space=env.action_space,
                 observation_space=env.observation_space,
             )
+            _compress_storage(recorded.storage)
         final.parent.mkdir(parents=True, exist_ok=True)
         if final.exists():
             shutil.rmtree(final)
