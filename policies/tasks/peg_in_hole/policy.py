@@ -254,7 +254,8 @@ class PegInHolePolicy:
         was above a certain threshold" (:class:`demos.peg_teacher.RobotProgram`'s thresholds), tested on the force
         low-pass filtered with ``search_filter_time``: pressed on the block face the peg on its sprung mount chatters
         at about 40 Hz (F_z 2.6-11 N at 8 N mean for the 8 mm peg; 5-10 N for the heavier 10 mm one), and the raw
-        F_z's troughs crossed 40 % of the press force on the face, a false "drop" on 6 of hole 5's 9 grid starts.
+        F_z's troughs crossed 40 % of the press force on the face: a false "drop" within 0.3 s of the spiral's start
+        on 8 of hole 5's 3 x 3 grid starts (all but the centred one; 7 then failed) and on 1 of hole 1's.
         """
         prog = self.program
         t = float(np.asarray(obs["time"]).reshape(-1)[0])
