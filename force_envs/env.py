@@ -60,7 +60,7 @@ from gymnasium import spaces
 
 from force_envs.checks import check_bool, check_options, check_real, check_vector
 from force_envs.control.action_modes import make_mode
-from force_envs.control.impedance import ImpedanceController, add_impedance_actuators
+from force_envs.control.impedance import ImpedanceController, add_impedance_actuators, as_slice
 from force_envs.ft_sensor import MINI45_RANGE, FTNoise, FTSensor
 from force_envs.sim.kinematics import solve_site_ik
 from force_envs.sim.robot import FLANGE, JACO_HOME, JointParams
@@ -221,6 +221,9 @@ class ForceEnv(gym.Env):
             ]
         )
         self._continuous = np.array(robot_info.continuous, dtype=bool)
+        self._qadr_continuous = self._qadr[self._continuous]
+        self._qadr_other = self._qadr[~self._continuous]
+        self._dof_index = as_slice(self._dofs)  # a slice reads qvel / qfrc faster than fancy indexing
         self._is_jaco = robot == "jaco"
         self._tcp = self.model.site(TCP_SITE).id
         self._vel = np.zeros(6)
@@ -372,7 +375,7 @@ class ForceEnv(gym.Env):
         m, d = self.model, self.data
         pos, quat = self.controller.tcp_pose(d)
         mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_SITE, self._tcp, self._vel, 0)
-        power = float(np.abs(d.qfrc_actuator[self._dofs] * d.qvel[self._dofs]).sum())
+        power = float(np.abs(d.qfrc_actuator[self._dof_index] * d.qvel[self._dof_index]).sum())
         return StepState(
             model=m,
             data=d,
@@ -389,10 +392,9 @@ class ForceEnv(gym.Env):
 
     def _observation(self) -> dict[str, np.ndarray]:
         d, s = self.data, self._state
-        q = d.qpos[self._qadr]
         if self._is_jaco:
-            c = self._continuous
-            joint_pos = np.concatenate([np.sin(q[c]), np.cos(q[c]), q[~c]])
+            qc = d.qpos[self._qadr_continuous]
+            joint_pos = np.concatenate([np.sin(qc), np.cos(qc), d.qpos[self._qadr_other]])
         else:
             joint_pos = d.qpos[self._qadr[0] : self._qadr[0] + 7].copy()
         obs = {
@@ -404,7 +406,7 @@ class ForceEnv(gym.Env):
             "wrench_world": s.wrench_world,
             "wrench_raw": self.sensor.raw,
             "joint_pos": joint_pos,
-            "joint_vel": d.qvel[self._dofs].copy(),
+            "joint_vel": d.qvel[self._dof_index].copy(),
             "time": np.array([s.time]),
         }
         if self.gripper is not None:

@@ -96,6 +96,7 @@ class FTSensor:
         self._gravity = model.opt.gravity.copy()
         self.mass, self.com_sensor = self._calibrate(model, data)
         self._weight = self.mass * self._gravity
+        self._weight_xyz = tuple(self._weight.tolist())
         self._weight_norm = float(np.linalg.norm(self._weight))
         self._bias = np.zeros(6)
         self._state = np.zeros(6)
@@ -152,8 +153,8 @@ class FTSensor:
     def _compensate(self, data: mujoco.MjData) -> None:
         rot = data.site_xmat[self._site].reshape(3, 3)
         self.raw = self._state.copy()
-        lx, ly, lz = rot @ self.com_sensor
-        wx, wy, wz = self._weight
+        lx, ly, lz = (rot @ self.com_sensor).tolist()  # Python floats: cheaper than numpy scalars, same values
+        wx, wy, wz = self._weight_xyz
         world = np.empty(6)
         world[:3] = -rot @ self._state[:3] - self._weight
         world[3:] = -rot @ self._state[3:] - (ly * wz - lz * wy, lz * wx - lx * wz, lx * wy - ly * wx)

@@ -2,16 +2,21 @@
 
     force-envs bench --task polish [--steps 2000] [--json out.json]
     force-envs bench --task peg_in_hole [--episodes 2]   # any key of demos.teachers.TEACHERS
+    force-envs bench --all [--episodes 1] [--vector-steps 300] --json out.json   # every task, one table
     force-envs bench --section lfd      # per-step and fit times of the LfD models (scripts/lfd_timings.py)
 
-Polish: for each robot (Jaco, floating) and control rate (20, 125 Hz), the env runs a polishing stroke in contact
-(impedance mode, ~11 N while sliding along the path). Other tasks, for each robot: "teacher", the task's scripted
-teacher runs ``--episodes`` demonstrations (every env it steps, at the teacher's rate; the teacher's own Python is
-not counted); "replay", the first of them replayed at 20 Hz in impedance mode (its TCP path and sensed force as
-feed-forward), the policy rate the speed target is set for. "raw" is the time spent inside ``mj_step`` during
-that same run (same model, substeps and trajectory), so ratio = env wall time / raw wall time is the cost of
-everything the env adds (target <= 1.25; >= 150 simulated s per wall s with the Jaco). Run on an idle machine;
-figures are for one core.
+Polish: for each robot (Jaco, floating) and control rate (20 Hz, and the teacher's 125 Hz), the env runs a
+polishing stroke in contact (impedance mode, ~11 N while sliding along the path). Other tasks, for each robot:
+"teacher", the task's scripted teacher runs ``--episodes`` demonstrations (every env it steps, at the teacher's
+rate; the teacher's own Python is not counted); "replay", the first of them replayed at 20 Hz in impedance mode
+(its TCP path and sensed force as feed-forward), the policy rate the speed target is set for. "raw" is the time
+spent inside ``mj_step`` during that same run (same model, substeps and trajectory), so ratio = env wall time /
+raw wall time is the cost of everything the env adds (targets: <= 1.15 at 20 Hz, <= 1.8 at the teacher's rate,
+<= 2.5 for Glue's 500 Hz). Figures are for one core; on a shared machine quote them with the load (``uptime``).
+
+``--all`` also times vector envs ("vector" rows): Polish at 20 Hz in delta-pose mode, each env pressing its pad
+into the workpiece, stepped as one env, as ``gym.make_vec(..., vectorization_mode="async")`` and as SB3's
+``SubprocVecEnv`` with ``--num-envs`` workers; speedup = vector steps/s (all envs) / one env's steps/s.
 """
 
 from __future__ import annotations
@@ -103,6 +108,7 @@ def bench_teacher(task: str, robot: str, episodes: int) -> tuple[dict, _Tape]:
     with _StepTimer() as timer:
         run(tape)
     row = {
+        "task": task,
         "robot": robot,
         "control_hz": 1.0 / env.unwrapped.dt,
         "workload": "teacher",
@@ -113,7 +119,7 @@ def bench_teacher(task: str, robot: str, episodes: int) -> tuple[dict, _Tape]:
     return row, tape
 
 
-def bench_replay(tape: _Tape, control_hz: float) -> dict:
+def bench_replay(task: str, tape: _Tape, control_hz: float) -> dict:
     """Time a ``control_hz`` impedance-mode replay of a taped episode: its TCP path (2000 N/m, 60 N m/rad) and its
     sensed contact force as feed-forward, so the replay touches what the teacher touched at the policy rate."""
     spec = tape.env.spec
@@ -139,7 +145,14 @@ def bench_replay(tape: _Tape, control_hz: float) -> dict:
         for a in actions:
             env.step(a)
     robot = spec.kwargs.get("robot", "jaco")
-    return {"robot": robot, "control_hz": control_hz, "workload": "replay", "steps": timer.steps, **timer.figures()}
+    return {
+        "task": task,
+        "robot": robot,
+        "control_hz": control_hz,
+        "workload": "replay",
+        "steps": timer.steps,
+        **timer.figures(),
+    }
 
 
 def bench_polish(robot: str, control_hz: float, steps: int) -> dict:
@@ -171,23 +184,115 @@ def bench_polish(robot: str, control_hz: float, steps: int) -> dict:
         for a in actions:
             contact += env.step(a)[4]["in_contact"]
     return {
+        "task": "polish",
         "robot": robot,
         "control_hz": control_hz,
+        "workload": "stroke",
         "steps": timer.steps,
         **timer.figures(),
         "contact_fraction": contact / steps,
     }
 
 
+#: The tasks ``--all`` times: one teacher per env (Door's two mechanisms both), Polish by its stroke.
+ALL_TASKS = ("polish", "peg_in_hole", "iron", "door_push_bar", "door_lever_handle", "button", "glue", "box_pick")
+VECTOR_ID = "force_envs/Polish-v0"
+#: delta_pose action leading the target down into the workpiece (the pad presses ~30 N at the lead limit).
+_PRESS = np.array([0.0, 0.0, -0.3, 0.0, 0.0, 0.0], dtype=np.float32)
+_VECTOR_KW = {"control": "delta_pose", "control_hz": 20.0, "max_episode_seconds": 1e6}
+
+
+def bench_task(task: str, steps: int, episodes: int) -> list[dict]:
+    """The rows of one task: Polish's stroke at 20 Hz and the teacher's 125 Hz, or teacher + 20 Hz replay, for
+    each robot."""
+    if task == "polish":
+        return [bench_polish(r, hz, steps) for r in ("jaco", "floating") for hz in (20.0, 125.0)]
+    rows = []
+    for robot in ("jaco", "floating"):
+        row, tape = bench_teacher(task, robot, episodes)
+        rows += [row, bench_replay(task, tape, 20.0)]
+    return rows
+
+
+def _make_polish() -> gym.Env:
+    """One vector-bench env (module level so subprocess workers can build it)."""
+    return gym.make(VECTOR_ID, **_VECTOR_KW)
+
+
+def _steps_per_s(step, reset, num_envs: int, steps: int) -> float:
+    """Env steps per wall second (all ``num_envs`` envs) of ``steps`` calls of ``step()`` after ``reset()`` and a
+    one-second settle into contact."""
+    reset()
+    for _ in range(20):
+        step()
+    t = time.perf_counter()
+    for _ in range(steps):
+        step()
+    return num_envs * steps / (time.perf_counter() - t)
+
+
+def bench_vector(num_envs: int, steps: int) -> list[dict]:
+    """Vector rows: one env, Gymnasium's async vector env and SB3's ``SubprocVecEnv``, each pressing into the
+    Polish workpiece at 20 Hz (delta pose); speedup relative to the one env."""
+    from stable_baselines3.common.vec_env import SubprocVecEnv
+
+    single = _make_polish()
+    one = _steps_per_s(lambda: single.step(_PRESS), lambda: single.reset(seed=0), 1, steps)
+    single.close()
+    batch = np.repeat(_PRESS[None], num_envs, axis=0)
+    rows = [{"task": "polish", "num_envs": 1, "mode": "single", "steps_per_s": one, "speedup": 1.0}]
+    vec = gym.make_vec(VECTOR_ID, num_envs=num_envs, vectorization_mode="async", **_VECTOR_KW)
+    rate = _steps_per_s(lambda: vec.step(batch), lambda: vec.reset(seed=0), num_envs, steps)
+    vec.close()
+    rows.append({"task": "polish", "num_envs": num_envs, "mode": "async", "steps_per_s": rate, "speedup": rate / one})
+    sb3 = SubprocVecEnv([_make_polish] * num_envs)
+    sb3.seed(0)
+    rate = _steps_per_s(lambda: sb3.step(batch), sb3.reset, num_envs, steps)
+    sb3.close()
+    rows.append(
+        {"task": "polish", "num_envs": num_envs, "mode": "sb3_subproc", "steps_per_s": rate, "speedup": rate / one}
+    )
+    return rows
+
+
+def print_table(rows: list[dict], vector: list[dict]) -> None:
+    """One table of the env rows (and the vector rows, when there are any)."""
+    print(
+        f"{'task':18s} {'robot':9s} {'Hz':>5s} {'workload':>9s} {'env steps/s':>12s} {'sim s/wall s':>13s}"
+        f" {'raw sim s/s':>12s} {'ratio':>6s} {'contact/success':>16s}"
+    )
+    for r in rows:
+        extra = r.get("contact_fraction", r.get("teacher_success"))
+        last = f"{100 * extra:15.0f}%" if extra is not None else f"{'-':>16s}"
+        print(
+            f"{r['task']:18s} {r['robot']:9s} {r['control_hz']:5.0f} {r['workload']:>9s} {r['env_steps_per_s']:12.0f}"
+            f" {r['sim_s_per_wall_s']:13.1f} {r['raw_sim_s_per_wall_s']:12.1f} {r['ratio_env_to_raw']:6.2f} {last}"
+        )
+    if vector:
+        print(f"\n{'vector (polish, 20 Hz)':24s} {'num_envs':>8s} {'steps/s':>9s} {'speedup':>8s}")
+        for v in vector:
+            print(f"{v['mode']:24s} {v['num_envs']:8d} {v['steps_per_s']:9.0f} {v['speedup']:8.2f}")
+
+
 def main(argv: list[str] | None = None) -> dict:
-    parser = argparse.ArgumentParser(prog="force-envs bench", description=__doc__,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = argparse.ArgumentParser(
+        prog="force-envs bench", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     parser.add_argument("--task", choices=sorted(TEACHERS), default="polish", help="task whose env is timed")
-    parser.add_argument("--section", choices=("env", "lfd"), default="env",
-                        help="env: the env's speed; lfd: per-step and fit times of the LfD models")
+    parser.add_argument(
+        "--all", action="store_true", help=f"time every task ({', '.join(ALL_TASKS)}) and the vector envs, one table"
+    )
+    parser.add_argument(
+        "--section",
+        choices=("env", "lfd"),
+        default="env",
+        help="env: the env's speed; lfd: per-step and fit times of the LfD models",
+    )
     parser.add_argument("--steps", type=int, default=2000, help="polish: env steps per row")
     parser.add_argument("--episodes", type=int, default=2, help="other tasks: teacher demonstrations per robot")
-    parser.add_argument("--json", default=None, help="write the figures (README 'Result files' contract) here")
+    parser.add_argument("--num-envs", type=int, default=2, help="--all: envs per vector env")
+    parser.add_argument("--vector-steps", type=int, default=300, help="--all: vector steps timed per mode")
+    parser.add_argument("--json", default=None, help="write the figures (DESIGN.md 'Result files' contract) here")
     args = parser.parse_args(argv)
     if args.section == "lfd":
         from scripts.lfd_timings import lfd_timings
@@ -198,26 +303,13 @@ def main(argv: list[str] | None = None) -> dict:
             print(f"{key:28s} {value:10.2f} {unit}")
         write_json(args.json, {"section": "lfd", "timings": timings})
         return timings
-    if args.task == "polish":
-        rows = [bench_polish(r, hz, args.steps) for r in ("jaco", "floating") for hz in (20.0, 125.0)]
-        extra, unit = "contact_fraction", "contact"
-    else:
-        rows = []
-        for robot in ("jaco", "floating"):
-            row, tape = bench_teacher(args.task, robot, args.episodes)
-            rows += [row, bench_replay(tape, 20.0)]
-        extra, unit = "teacher_success", "success"
-    print(
-        f"{'robot':9s} {'Hz':>5s} {'workload':>9s} {'env steps/s':>12s} {'sim s/wall s':>13s} {'raw sim s/s':>12s}"
-        f" {'ratio':>6s} {unit:>8s}"
-    )
-    for r in rows:
-        last = f"{100 * r[extra]:7.0f}%" if extra in r else f"{'-':>8s}"
-        print(
-            f"{r['robot']:9s} {r['control_hz']:5.0f} {r.get('workload', 'stroke'):>9s} {r['env_steps_per_s']:12.0f} "
-            f"{r['sim_s_per_wall_s']:13.1f} {r['raw_sim_s_per_wall_s']:12.1f} {r['ratio_env_to_raw']:6.2f} {last}"
-        )
-    figures = {"task": args.task, "rows": rows}
+    if args.num_envs < 2:
+        raise SystemExit(f"--num-envs must be >= 2, got {args.num_envs}")
+    tasks = ALL_TASKS if args.all else (args.task,)
+    rows = [row for task in tasks for row in bench_task(task, args.steps, args.episodes)]
+    vector = bench_vector(args.num_envs, args.vector_steps) if args.all else []
+    print_table(rows, vector)
+    figures = {"rows": rows, "vector": vector}
     write_json(args.json, figures)
     return figures
 

@@ -111,7 +111,8 @@ class ActionMode(ABC):
         """
         lim = self.limits
         pos = self.target_pos + delta[:3] * (lim.max_speed * self.dt)
-        self.target_pos = np.clip(tcp_pos + _clip_norm(pos - tcp_pos, lim.max_lead), self._low, self._high)
+        lead = tcp_pos + _clip_norm(pos - tcp_pos, lim.max_lead)
+        self.target_pos = np.minimum(np.maximum(lead, self._low), self._high)  # np.clip costs 3x as much
         quat = quat_mul(rotvec_to_quat(delta[3:] * (lim.max_angular_speed * self.dt)), self.target_quat)
         lead = _clip_norm(rotation_between(quat, tcp_quat), lim.max_angular_lead)
         self.target_quat = quat_mul(rotvec_to_quat(lead), tcp_quat)
@@ -141,13 +142,17 @@ class DeltaPose(ActionMode):
 class VariableImpedance(ActionMode):
     name = "variable_impedance"
 
+    def __init__(self, dt: float, limits: ModeLimits) -> None:
+        super().__init__(dt, limits)
+        self._log_k_pos, self._log_k_rot = np.log(limits.k_pos_range), np.log(limits.k_rot_range)
+
     def _make_space(self) -> spaces.Box:
         return spaces.Box(-1.0, 1.0, shape=(12,), dtype=np.float32)
 
     def stiffness(self, normalised: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Normalised log-stiffness in [-1, 1] (6,) -> (k_pos (3,) N/m, k_rot (3,) N m/rad)."""
-        u = (np.clip(normalised, -1.0, 1.0) + 1.0) / 2.0
-        lp, lr = np.log(self.limits.k_pos_range), np.log(self.limits.k_rot_range)
+        u = (np.minimum(np.maximum(normalised, -1.0), 1.0) + 1.0) / 2.0  # np.clip costs 3x as much
+        lp, lr = self._log_k_pos, self._log_k_rot
         return np.exp(lp[0] + u[:3] * (lp[1] - lp[0])), np.exp(lr[0] + u[3:] * (lr[1] - lr[0]))
 
     def normalise(self, k_pos: np.ndarray, k_rot: np.ndarray) -> np.ndarray:

@@ -90,11 +90,16 @@ def add_impedance_actuators(spec: mujoco.MjSpec, setpoint_tau: float) -> None:
             spec.add_actuator(name=f"{prefix}{k}", trntype=site, target=target, refsite=WORLD_REF_SITE, gear=gear)
 
 
-def _as_slice(ids: np.ndarray) -> slice | np.ndarray:
-    """A slice for consecutive ids (faster numpy writes), else the ids themselves."""
+def as_slice(ids: np.ndarray) -> slice | np.ndarray:
+    """A slice for consecutive ids (faster numpy reads and writes), else the ids themselves."""
     if np.array_equal(ids, np.arange(ids[0], ids[0] + len(ids))):
         return slice(int(ids[0]), int(ids[0]) + len(ids))
     return ids
+
+
+def _exceeds(a: list[float], b: list[float], tol: float) -> bool:
+    """Whether any |a_i - b_i| > ``tol`` (NaN never does, as numpy's ``abs(a - b).max() > tol``)."""
+    return any(abs(x - y) > tol for x, y in zip(a, b, strict=True))
 
 
 class ImpedanceController:
@@ -105,9 +110,11 @@ class ImpedanceController:
         self.model = model
         self.dt = dt
         self._prev_target: np.ndarray | None = None
-        self._inertia_at: np.ndarray | None = None
-        self._inertia_key = np.zeros(8)
+        self._inertia_at: list[float] | None = None  # TCP position (m) at the last inertia computation
+        self._inertia_key = [0.0] * 8  # stiffness frame and target quaternions then
         self._m_eff = np.ones(6)
+        self._gain_key: tuple[bytes, bytes, float] | None = None  # (k_pos, k_rot bytes, damping ratio) written
+        self._kv_pos = np.zeros(3)
         self._k_floor = np.array([K_FLOOR_POS] * 3 + [K_FLOOR_ROT] * 3)
         aid = lambda name: model.actuator(name).id  # noqa: E731
         self._pos = np.array([aid(f"imp_pos{k}") for k in range(3)])
@@ -115,10 +122,10 @@ class ImpedanceController:
         self._ff = np.array([aid(f"imp_ff{k}") for k in range(6)])
         self._hand = np.array([aid(f"hand{k}") for k in range(6)])
         adr = model.actuator_ctrladr
-        self._servos = _as_slice(np.concatenate([self._pos, self._rot]))
-        self._pos_ctrl = _as_slice(adr[self._pos])
-        self._ff_ctrl = _as_slice(adr[self._ff])
-        self._hand_ctrl = _as_slice(adr[self._hand])
+        self._servos = as_slice(np.concatenate([self._pos, self._rot]))
+        self._pos_ctrl = as_slice(adr[self._pos])
+        self._ff_ctrl = as_slice(adr[self._ff])
+        self._hand_ctrl = as_slice(adr[self._hand])
         self._pos_act = model.actuator_actadr[self._pos]
         self._frame_mocap = model.body_mocapid[model.body(STIFFNESS_FRAME_BODY).id]
         self._rot_mocap = model.body_mocapid[model.body(TARGET_ROT_BODY).id]
@@ -146,6 +153,7 @@ class ImpedanceController:
         """Apply ``command`` with the set-point filter state already at its target (no start-up transient)."""
         self._prev_target = None
         self._inertia_at = None
+        self._gain_key = None
         self.apply(data, command)
         v = quat_to_mat(command.stiffness_frame)
         data.act[self._pos_act] = v.T @ command.pos
@@ -157,7 +165,6 @@ class ImpedanceController:
         mode passes False: its target follows the TCP, so v_d is the arm's own velocity and the feed-forward
         would cancel the floor damping (a 2 N push reached 0.98 m/s after 1 s on the floating robot).
         """
-        m = self.model
         if (command.stiffness_frame != self._frame_quat).any():
             # Re-express the filtered set-point in the new frame so a frame change does not jerk the target.
             old, self._frame = self._frame, quat_to_mat(command.stiffness_frame)
@@ -169,10 +176,7 @@ class ImpedanceController:
         data.mocap_pos[self._rot_mocap] = command.pos
         data.ctrl[self._pos_ctrl] = v.T @ command.pos
 
-        k_pos, k_rot = command.stiffness_pos, command.stiffness_rot
-        kv_pos = self._damping(data, command, v)
-        m.actuator_gainprm[self._servos, 0] = np.concatenate([k_pos, k_rot])
-        m.actuator_biasprm[self._servos, 1] = -m.actuator_gainprm[self._servos, 0]
+        kv_pos = self._gains(data, command, v)
         wrench = command.wrench
         if track_velocity and self._prev_target is not None:
             v_target = (command.pos - self._prev_target) / self.dt
@@ -181,30 +185,40 @@ class ImpedanceController:
         self._prev_target = command.pos.copy()
         data.ctrl[self._ff_ctrl] = wrench
 
-    def _damping(self, data: mujoco.MjData, command: ImpedanceCommand, v: np.ndarray) -> np.ndarray:
-        """Write the servos' damping (kv = 2 zeta sqrt(max(k, k_floor) m_eff) per axis); return kv_pos (3,).
+    def _gains(self, data: mujoco.MjData, command: ImpedanceCommand, v: np.ndarray) -> np.ndarray:
+        """Write the servos' stiffness and damping (kv = 2 zeta sqrt(max(k, k_floor) m_eff) per axis); return
+        kv_pos (3,).
 
         The apparent masses m_eff (1 / (a^T J M^-1 J^T a) along each stiffness axis a) are recomputed when the
         TCP has moved more than :data:`INERTIA_REFRESH` (m) since the last computation, or the stiffness frame or
-        target orientation changed by more than ~3 degrees; the arm's inertia changes little over that.
+        target orientation changed by more than ~3 degrees; the arm's inertia changes little over that. The gains
+        are rewritten only when the stiffness, the damping ratio or m_eff changed (most steps hold them).
         """
-        tcp = data.site_xpos[self._tcp]
-        key = np.concatenate([command.stiffness_frame, command.quat])
+        tcp = data.site_xpos[self._tcp].tolist()  # Python floats: the tests below cost less than numpy's
+        key = command.stiffness_frame.tolist() + command.quat.tolist()
         if (
             self._inertia_at is None
-            or np.abs(tcp - self._inertia_at).max() > INERTIA_REFRESH
-            or np.abs(key - self._inertia_key).max() > 0.025
+            or _exceeds(tcp, self._inertia_at, INERTIA_REFRESH)
+            or _exceeds(key, self._inertia_key, 0.025)
         ):
             lam_inv = self.apparent_inertia(data)
             r = quat_to_mat(command.quat)
             m_pos = 1.0 / np.maximum(((lam_inv[:3, :3] @ v) * v).sum(axis=0), 1e-9)
             m_rot = 1.0 / np.maximum(((lam_inv[3:, 3:] @ r) * r).sum(axis=0), 1e-9)
             self._m_eff = np.concatenate([m_pos, m_rot])
-            self._inertia_at, self._inertia_key = tcp.copy(), key
-        k = np.concatenate([command.stiffness_pos, command.stiffness_rot])
-        kv = 2.0 * command.damping_ratio * np.sqrt(np.maximum(k, self._k_floor) * self._m_eff)
-        self.model.actuator_biasprm[self._servos, 2] = -kv
-        return kv[:3]
+            self._inertia_at, self._inertia_key = tcp, key
+            self._gain_key = None
+        # bit-exact key (-0.0 and 0.0 differ)
+        gain_key = (command.stiffness_pos.tobytes(), command.stiffness_rot.tobytes(), command.damping_ratio)
+        if gain_key != self._gain_key:
+            m = self.model
+            k = np.concatenate([command.stiffness_pos, command.stiffness_rot])
+            m.actuator_gainprm[self._servos, 0] = k
+            m.actuator_biasprm[self._servos, 1] = -k
+            kv = 2.0 * command.damping_ratio * np.sqrt(np.maximum(k, self._k_floor) * self._m_eff)
+            m.actuator_biasprm[self._servos, 2] = -kv
+            self._kv_pos, self._gain_key = kv[:3], gain_key
+        return self._kv_pos
 
     def apply_hand_wrench(self, data: mujoco.MjData, wrench: np.ndarray) -> None:
         """Set the hand wrench (force N, torque N m; world axes) a person applies at the flange."""

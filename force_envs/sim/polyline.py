@@ -19,13 +19,14 @@ class Polyline:
         if len(self.vertices) < 2 or np.any(seg_len <= 0):
             raise ValueError("a polyline needs >= 2 vertices and no zero-length segment")
         self._seg, self._seg_len, self._inv_len2 = seg, seg_len, 1.0 / seg_len**2
+        self._starts = self.vertices[:-1]
         self.cumulative = np.r_[0.0, np.cumsum(seg_len)]
         self.length = float(self.cumulative[-1])
 
     def project(self, p: np.ndarray) -> tuple[float, float]:
         """(arc length s (m) of the point of the path closest to ``p`` (d,), distance (m) of ``p`` from it)."""
-        rel = p - self.vertices[:-1]
-        t = ((rel * self._seg).sum(axis=1) * self._inv_len2).clip(0.0, 1.0)
+        rel = p - self._starts
+        t = np.minimum(np.maximum((rel * self._seg).sum(axis=1) * self._inv_len2, 0.0), 1.0)  # clip costs 3x
         diff = rel - t[:, None] * self._seg
         dist2 = (diff * diff).sum(axis=1)
         i = int(dist2.argmin())

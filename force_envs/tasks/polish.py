@@ -89,11 +89,11 @@ WORKPIECE = Workpiece(center=(0.44, 0.0), size=0.4, base_height=0.02, height=pol
 
 def force_target(workpiece: Workpiece, xy: np.ndarray) -> np.ndarray:
     """The skilled worker's normal force F*(x) (N) over the surface: 9 N, more on convex regions, more toward +x."""
-    return _force_law(workpiece, xy, workpiece.mean_curvature(xy))
+    return _force_law(workpiece.local(xy)[0], workpiece.mean_curvature(xy))
 
 
-def _force_law(workpiece: Workpiece, xy: np.ndarray, kappa: np.ndarray) -> np.ndarray:
-    u, _ = workpiece.local(xy)
+def _force_law(u: np.ndarray | float, kappa: np.ndarray | float) -> np.ndarray:
+    """F* (N) from the workpiece-frame coordinate ``u`` (m, toward +x) and the mean curvature ``kappa`` (1/m)."""
     return 9.0 + 2.5 * np.tanh(kappa / 4.0) + 1.5 * (u / 0.2)
 
 
@@ -207,9 +207,10 @@ class PolishTask(Task):
         in_contact, force, centroid = self.true_contact(state.data)
         point = centroid if in_contact else state.tcp_pos
         s, err = self.project(point)
-        normal, kappa = self._surface.lookup(point[0], point[1])
+        x, y = point[:2].tolist()  # Python floats: cheaper arithmetic than numpy scalars, same values
+        normal, kappa = self._surface.lookup(x, y)
         f_n = float(force @ normal) if in_contact else 0.0
-        f_star = float(_force_law(self.workpiece, point[:2], kappa))
+        f_star = float(_force_law(x - self.workpiece.center[0], kappa))
         gained = 0.0
         if in_contact:
             self._contact_started = True
