@@ -121,10 +121,14 @@ def duration_pmf(means: np.ndarray, variances: np.ndarray, t_max: int) -> np.nda
     return p / p.sum(axis=1, keepdims=True)
 
 
+def _survival(pmf: np.ndarray) -> np.ndarray:
+    """Survival ``S(u) = P(D >= u)``, ``u = 1..t_max``, of duration pmfs ``(N, t_max)``."""
+    return np.cumsum(pmf[:, ::-1], axis=1)[:, ::-1]
+
+
 def _end_probabilities(pmf: np.ndarray) -> np.ndarray:
     """Hazard ``P(D = u | D >= u) = p(u) / S(u)``, ``(N, t_max)``; exactly 1 at ``u = t_max``."""
-    survival = np.cumsum(pmf[:, ::-1], axis=1)[:, ::-1]
-    end = pmf / survival
+    end = pmf / _survival(pmf)
     end[:, -1] = 1.0
     return end
 
@@ -317,7 +321,8 @@ class HiddenSemiMarkovModel:
 class _Chain:
     """The HSMM as a chain over ``(state i, elapsed u = 1..t_max)``: all arrays ``(N, t_max)`` unless stated.
 
-    ``end``: hazard ``P(segment ends after u | lasted u)``; ``cont = 1 - end``; ``initial (N,)``;
+    ``end``: hazard ``P(segment ends after u | lasted u)``; ``cont = 1 - end``; ``pmf``: duration pmf ``p(u)``;
+    ``survival``: ``S(u) = P(D >= u)`` (so ``end = p / S`` and ``S(u) cont(u) = S(u + 1)``); ``initial (N,)``;
     ``transition (N, N)``; ``final (N,)``: weight of a sequence ending when a segment of ``i`` ends.
     """
 
@@ -325,14 +330,17 @@ class _Chain:
     transition: np.ndarray
     end: np.ndarray
     cont: np.ndarray
+    pmf: np.ndarray
+    survival: np.ndarray
     final: np.ndarray
 
     @classmethod
     def of(cls, model: HiddenSemiMarkovModel) -> _Chain:
-        end = _end_probabilities(model.duration_probabilities)
+        pmf = model.duration_probabilities
+        end = _end_probabilities(pmf)
         term = model.terminal
         final = term.astype(float) if term.any() else np.ones(model.n_states)
-        return cls(model.initial, model.transition, end, 1.0 - end, final)
+        return cls(model.initial, model.transition, end, 1.0 - end, pmf, _survival(pmf), final)
 
 
 @dataclass(frozen=True)
@@ -380,8 +388,11 @@ def _batch_forward_backward(chain: _Chain, logbs: Sequence[np.ndarray], ks: np.n
 
     Forward (seed 003 eq. 8 on the full observation): ``alpha_t(i, u)`` normalised to sum 1 each tick by the
     scale ``c_t``. Backward: ``beta_t`` scaled by the same ``c_{t+1}``, so ``alpha_t beta_t`` is the
-    posterior. Every quantity below carries a leading sequence axis ``k``; a sequence's ticks past its end are
-    padding that no operation reads.
+    posterior. Both are kept divided / multiplied by the survival ``S(i, u)``: ``alpha~ = alpha / S`` and
+    ``gamma = beta S``. Since ``S(u) cont(u) = S(u + 1)`` and ``S(u) end(u) = p(u)``, a tick then moves the
+    elapsed-time axis by one and scales each state by one factor (no per-entry ``cont``), ``alpha_t beta_t =
+    alpha~_t gamma_t``, and segment ends weigh by ``p``. Every quantity carries a leading sequence axis ``k``; a
+    sequence's ticks past its end are padding (zero in ``alpha``).
     """
     lengths = np.array([len(logbs[k]) for k in ks])
     K, T, (n, D) = len(ks), int(lengths[0]), chain.end.shape
@@ -390,22 +401,31 @@ def _batch_forward_backward(chain: _Chain, logbs: Sequence[np.ndarray], ks: np.n
     for j, k in enumerate(ks):
         shift[: lengths[j], j] = logbs[k].max(axis=1)
         b[: lengths[j], j] = np.exp(np.maximum(logbs[k] - shift[: lengths[j], j, None], _LOG_EMISSION_FLOOR))
-    A, end, cont = chain.transition, chain.end, chain.cont
-    alpha = np.empty((T, K, n, D))
-    ends = np.zeros((T, K, n))
+    A, pmf, S = chain.transition, chain.pmf, chain.survival
+    S_next = np.pad(S[:, 1:], ((0, 0), (0, 1)))  # S(u + 1), 0 past t_max
+    alpha = np.empty((T, K, n, D))  # alpha~
+    ends = np.zeros((T, K, n))  # P(a segment of i ends at t | z_1..t)
     scale = np.ones((T, K))
-    pred = np.zeros((K, n, D))
-    pred[:, :, 0] = chain.initial
-    for t in range(T):
-        m = running[t]
-        c = np.einsum("kiu,ki->k", pred[:m], b[t, :m], out=scale[t, :m])
-        if not np.all(c > 0.0):
-            k = ks[np.argmin(c > 0.0)]
-            raise ValueError(f"demos[{k}] is impossible under the model at tick {t} (zero likelihood)")
-        a = np.multiply(pred[:m], (b[t, :m] / c[:, None])[:, :, None], out=alpha[t, :m])
-        np.einsum("kiu,iu->ki", a, end, out=ends[t, :m])
-        np.multiply(a[:, :, :-1], cont[:, :-1], out=pred[:m, :, 1:])
-        pred[:m, :, 0] = ends[t, :m] @ A
+    enter = np.tile(chain.initial, (K, 1))  # pred_t(i, 1): mass entering i at t
+    stay = np.zeros((K, n))  # sum_{u >= 2} pred_t(i, u): mass continuing in i at t
+    with np.errstate(divide="ignore", invalid="ignore"):  # a zero scale is reported after the loop
+        for t in range(T):
+            m = running[t]
+            c = np.einsum("ki,ki->k", enter[:m] + stay[:m], b[t, :m], out=scale[t, :m])
+            f = b[t, :m] / c[:, None]
+            a = alpha[t, :m]
+            if t:
+                np.multiply(alpha[t - 1, :m, :, :-1], f[:, :, None], out=a[:, :, 1:])
+            else:
+                a[:, :, 1:] = 0.0
+            a[:, :, 0] = enter[:m] * f / S[:, 0]
+            np.einsum("kiu,iu->ki", a, pmf, out=ends[t, :m])
+            np.einsum("kiu,iu->ki", a, S_next, out=stay[:m])
+            np.matmul(ends[t, :m], A, out=enter[:m])
+    bad = ~(scale > 0.0)
+    if bad.any():
+        t = int(np.argmax(bad.any(axis=1)))
+        raise ValueError(f"demos[{ks[np.argmax(bad[t])]}] is impossible under the model at tick {t} (zero likelihood)")
     final = ends[lengths - 1, np.arange(K)] * chain.final
     norm = final.sum(axis=1)
     if not np.all(norm > 0.0):
@@ -415,53 +435,53 @@ def _batch_forward_backward(chain: _Chain, logbs: Sequence[np.ndarray], ks: np.n
     if not smooth:
         return _Posteriors(log_likelihood)
 
+    for j in range(K):
+        alpha[lengths[j] :, j] = 0.0  # padding, so that sums over all ticks can include it
     b_scaled = np.minimum(b / scale[:, :, None], 1e100)
     # start[t, j] = b_{t+1}(j) beta_{t+1}(j, 1) / c_{t+1}: value of starting j at t + 1 (0 at the last tick);
     # leave[t, i] = sum_j a_ij start[t, j]: value of ending a segment of i at t (end weight at the last tick).
     # Emissions are divided by the forward scale c_{t+1}, so the entries the forward pass supports are O(1). With
     # very peaked emissions c_{t+1} reaches 1e-300 and states the forward pass cannot reach get b / c ~ 1e300:
     # the textbook recursion overflowed on 10 x 1500-tick 19-D demos with 1 % noise. Those entries are clipped
-    # (they only meet alpha ~ 1 / (b / c) in any posterior), beta_t is renormalised to max 1 every tick (the division
-    # by its peak is folded into the next tick's emission factor g) and each posterior of tick t is divided by
-    # z_t = sum alpha_t beta_t taken before that renormalisation (z = 1 at a sequence's last tick).
+    # (they only meet alpha ~ 1 / (b / c) in any posterior), gamma_t is renormalised to max 1 every tick (the
+    # division by its peak is folded into the next tick's emission factor g) and each posterior of tick t is divided
+    # by z_t = sum alpha_t beta_t taken before that renormalisation (z = 1 at a sequence's last tick).
     last_leave = chain.final / norm[:, None]
-    beta, work, ends_term = np.empty((K, n, D)), np.empty((K, n, D)), np.empty((K, n, D))
-    peak = np.ones(K)  # beta_{t+1} is stored unnormalised; dividing by its peak is folded into the next step
-    occupancy, start_z = np.zeros((T, K, n)), np.zeros((T, K, n))
-    durations = np.zeros((n, D))
-    for t in range(T - 1, -1, -1):
-        m, c = running[t], running[t + 1]  # running at t; of those, continuing at t + 1 (the rest end at t)
-        bt, leave = work[:m], np.empty((m, n))
-        if c:
-            g = b_scaled[t + 1, :c] / peak[:c, None]
-            start = beta[:c, :, 0] * g
-            leave[:c] = start @ A.T
-            np.multiply(beta[:c, :, 1:], cont[:, :-1], out=bt[:c, :, :-1])
-            bt[:c, :, :-1] *= g[:, :, None]
-            bt[:c, :, -1] = 0.0
-        leave[c:] = last_leave[c:m]
-        np.multiply(end, leave[:, :, None], out=ends_term[:m])
-        bt[:c] += ends_term[:c]
-        bt[c:] = ends_term[c:m]
-        occ = np.einsum("kiu,kiu->ki", alpha[t, :m], bt, out=occupancy[t, :m])
-        z = occ.sum(axis=1)
-        z[c:] = 1.0
-        ok = np.isfinite(z) & (z > 0.0)
-        if not ok.all():
-            raise ValueError(f"demos[{ks[np.argmin(ok)]}]: backward pass lost all probability at tick {t}")
-        occ /= z[:, None]
-        if c:
-            start_z[t, :c] = start / z[:c, None]
-        durations += np.einsum("kiu,ki->iu", alpha[t, :m], leave / z[:, None])
-        peak[:c] = bt[:c].max(axis=(1, 2))
-        peak[c:m] = 1.0
-        beta, work = work, beta
+    gamma, work = np.empty((K, n, D)), np.empty((K, n, D))
+    peak = np.ones(K)
+    occupancy, start, leave = np.zeros((T, K, n)), np.zeros((T, K, n)), np.zeros((T, K, n))
+    z = np.ones((T, K))
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):  # a lost sequence is reported after the loop
+        for t in range(T - 1, -1, -1):
+            m, c = running[t], running[t + 1]  # running at t; of those, continuing at t + 1 (the rest end at t)
+            gt = work[:m]
+            if c:
+                g = b_scaled[t + 1, :c] / peak[:c, None]
+                np.multiply(gamma[:c, :, 0], g / S[:, 0], out=start[t, :c])
+                np.matmul(start[t, :c], A.T, out=leave[t, :c])
+                np.multiply(gamma[:c, :, 1:], g[:, :, None], out=gt[:c, :, :-1])
+                gt[:c, :, -1] = 0.0
+            if c < m:
+                leave[t, c:m] = last_leave[c:m]
+                gt[c:] = 0.0
+            gt += pmf * leave[t, :m, :, None]
+            occ = np.einsum("kiu,kiu->ki", alpha[t, :m], gt, out=occupancy[t, :m])
+            if c:
+                z[t, :c] = occ[:c].sum(axis=1)
+                peak[:c] = gt[:c].max(axis=(1, 2))
+            peak[c:m] = 1.0
+            gamma, work = work, gamma
+    bad = ~(np.isfinite(z) & (z > 0.0))
+    if bad.any():
+        t = T - 1 - int(np.argmax(bad.any(axis=1)[::-1]))
+        raise ValueError(f"demos[{ks[np.argmax(bad[t])]}]: backward pass lost all probability at tick {t}")
+    occupancy /= z[:, :, None]
     return _Posteriors(
         log_likelihood,
         occupancy=[occupancy[: lengths[j], j] for j in range(K)],
         starts=occupancy[0].sum(axis=0),
-        transitions=A * np.einsum("tki,tkj->ij", ends, start_z),
-        durations=end * durations,
+        transitions=A * np.einsum("tki,tkj->ij", ends, start / z[:, :, None]),
+        durations=pmf * np.einsum("tkiu,tki->iu", alpha, leave / z[:, :, None]),
     )
 
 
