@@ -38,10 +38,10 @@ Choices where the paper is ambiguous or wrong:
   ``N * t_max`` ticks.
 * **Learning.** EM (Baum-Welch for explicit-duration HSMMs, Yu 2010 sec. 3) on the elapsed-time chain, scaled
   by the per-tick sum (Rabiner) after subtracting the per-tick maximum log emission, so 10^4-tick sequences
-  neither under- nor overflow. The duration M-step is moment matching of the expected segment-length counts.
-  ``A`` keeps a zero diagonal (self-transitions are the duration model). ``"left-to-right"`` is the chain
-  ``i -> i+1`` (fixed; demonstrations start in state 0); ``"full"`` learns ``pi`` and every off-diagonal
-  ``a_ij``.
+  neither under- nor overflow; the E-step runs all demonstrations side by side (one numpy operation per tick for
+  all of them). The duration M-step is moment matching of the expected segment-length counts. ``A`` keeps a
+  zero diagonal (self-transitions are the duration model). ``"left-to-right"`` is the chain ``i -> i+1``
+  (fixed; demonstrations start in state 0); ``"full"`` learns ``pi`` and every off-diagonal ``a_ij``.
 * **GMR (eqs. 9-11).** Each state's outputs are conditioned on the *joint* pose ``[x, q]``. Eqs. 9-10
   condition ``xdot`` on ``x`` only and ``qdot`` on ``q`` only, and eq. 11 adds two separate regressions on
   ``x`` and on ``q``; that drops the cross-covariances and, for correlated ``x`` and ``q``, is not the
