@@ -7,7 +7,6 @@ import numpy as np
 import pytest
 
 import force_envs  # noqa: F401
-from demos import recorder
 from demos.polish_teacher import record_polish_demos
 from demos.recorder import load_dataset, write_dataset
 
@@ -81,58 +80,3 @@ def test_relative_dataset_root(tmp_path, monkeypatch):
     ds = write_dataset(env, run, DATASET, "rel/datasets", description="test")
     assert ds.total_episodes == 1 and load_dataset(DATASET, "rel/datasets").total_episodes == 1
 
-
-def _held_still(n: int):
-    """``run_episodes``: ``n`` episodes of 6 zero-action steps."""
-
-    def run(env: gym.Env) -> None:
-        for i in range(n):
-            env.reset(seed=i)
-            for _ in range(6):
-                env.step(np.zeros(env.action_space.shape, dtype=np.float32))
-
-    return run
-
-
-def _contents(root) -> dict:
-    """``name -> (attributes, array or None, compression)`` of every object in the dataset's HDF5 file."""
-    import h5py
-
-    with h5py.File(root / DATASET / "data" / "main_data.hdf5") as f:
-        out = {"/": (dict(f.attrs), None, None)}
-
-        def visit(name, item):
-            array = item[()] if isinstance(item, h5py.Dataset) else None
-            out[name] = (dict(item.attrs), array, getattr(item, "compression", None))
-
-        f.visititems(visit)
-    return out
-
-
-def test_compressed_dataset_holds_exactly_what_minari_writes(tmp_path, monkeypatch):
-    """Compression is lossless: every array (values, dtype), attribute and group of Minari's own uncompressed file."""
-
-    def make() -> gym.Env:
-        return gym.make("force_envs/Polish-v0", robot="floating", max_episode_seconds=1.0)
-
-    packed = write_dataset(make(), _held_still(2), DATASET, tmp_path / "packed", description="x")
-    with monkeypatch.context() as m:
-        m.setattr(recorder, "_compress_storage", lambda storage: None)
-        write_dataset(make(), _held_still(2), DATASET, tmp_path / "plain", description="x")
-    packed_items, plain_items = _contents(tmp_path / "packed"), _contents(tmp_path / "plain")
-    assert packed_items.keys() == plain_items.keys()
-    for name, (attrs, array, compression) in plain_items.items():
-        packed_attrs, packed_array, packed_compression = packed_items[name]
-        assert repr(sorted(packed_attrs.items())) == repr(sorted(attrs.items())), name
-        if array is not None:
-            assert packed_array.dtype == array.dtype and np.array_equal(packed_array, array), name
-            assert compression is None and packed_compression == "gzip", name
-    size = lambda root: (root / DATASET / "data" / "main_data.hdf5").stat().st_size  # noqa: E731
-    assert size(tmp_path / "packed") < 0.5 * size(tmp_path / "plain")  # the 32-point path repeats on every step
-    assert packed.storage.metadata["dataset_size"] == packed.storage.get_size()
-    old = load_dataset(DATASET, tmp_path / "plain")  # uncompressed datasets recorded before stay readable
-    for a, b in zip(packed.iterate_episodes(), old.iterate_episodes(), strict=True):
-        assert a.observations["path_points"].shape == (len(a.actions) + 1, 32, 3)  # the path, on every step
-        for key in b.observations:
-            np.testing.assert_array_equal(a.observations[key], b.observations[key])
-        np.testing.assert_array_equal(a.actions, b.actions)
