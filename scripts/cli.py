@@ -1,8 +1,9 @@
 """``force-envs VERB [options]``: the one command-line entry point (``force-envs VERB --help`` for each verb).
 
-Verbs: ``record`` (teacher demonstrations to Minari), ``fit`` (a registered task policy from them), ``evaluate``
-(a fitted policy beside the teacher), ``reproduce`` (one paper table or figure end to end), ``matrix`` (tasks x
-policies x seeds, local workers or Ray), ``train`` (RL with stable-baselines3), ``bench`` (speed figures).
+Verbs: ``record`` (teacher demonstrations to Minari), ``fit`` (a registered task policy from them), ``evaluate`` (a
+fitted policy beside the teacher), ``reproduce`` (one paper table or figure end to end), ``matrix`` (tasks x
+policies x seeds, local workers or Ray), ``train`` (RL with stable-baselines3: scratch or a warm start),
+``rl-compare`` (those methods x seeds, learning curves), ``bench`` (speed figures).
 """
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ VERBS = {
     "reproduce": "scripts.reproduce",
     "matrix": "scripts.matrix",
     "train": "scripts.train",
+    "rl-compare": "scripts.rl_compare",
     "bench": "scripts.bench",
 }
 

@@ -1,118 +1,78 @@
-"""Train an RL baseline (stable-baselines3 SAC) on a task, optionally warm-started from teacher demonstrations.
+"""Train an RL agent (stable-baselines3 SAC) on a task, from scratch or warm-started from the teacher's demos.
 
-    force-envs train --task polish --steps 20000 --control-hz 125 --demos datasets --out results/sac_polish
-    force-envs train --task door_lever_handle --steps 20000   # any key of demos.teachers.TEACHERS
+    force-envs train --task button --method residual --demos D --steps 30000 --seed 0 --json r.json --out ckpt/r
+    force-envs train --task polish --method bc --demos D --steps 30000 --eval-every 5000
 
-With ``--demos``, the replay buffer is seeded with the recorded demonstrations re-expressed in the agent's action
-mode (``policies.rl``); use ``--control-hz`` equal to the rate they were recorded at (125 Hz for most tasks).
-Needs the ``rl`` extra (torch, stable-baselines3). Prints the evaluation metrics of the trained agent
-(deterministic, held-out seeds): every scalar the task reports at the episode end.
+Methods (``policies.rl.training``): ``scratch`` (stock SAC), ``bc`` (behaviour-cloned actor, demos kept in the
+replay buffer, critic burn-in), ``demo_replay`` (RLPD-style: symmetric demo sampling, LayerNorm critics) and
+``residual`` (SAC adding a bounded correction to the task's LfD policy, fitted from the demos unless ``--base``
+names a fitted ``.npz``). The demos' dataset (``--demos``, a datasets root such as ``force-envs record --out``)
+fixes the robot and the task variant for every method; the agent acts at ``--agent-hz`` (25 Hz, which divides every
+teacher's rate) in ``delta_pose`` mode, the demos resampled to it. Prints the learning curve (deterministic
+evaluations every ``--eval-every`` env steps on held-out seeds) and writes train.py's JSON contract (docs/design.md
+"Result files"). Needs the ``rl`` extra (torch, stable-baselines3).
 """
 
 from __future__ import annotations
 
 import argparse
-import time
 from pathlib import Path
 
-import gymnasium as gym
-from tqdm.auto import tqdm
-
-import force_envs  # noqa: F401
 from demos.recorder import load_dataset
 from demos.teachers import TEACHERS
-from policies.evaluation import Evaluation
-from policies.protocol import rollout
-from policies.rl import demo_transitions, seed_replay_buffer
+from policies.rl.resample import AGENT_HZ
+from policies.rl.tasks import RL_TASKS, rl_task
+from policies.rl.training import METHODS, train_agent
 from scripts._common import write_json
 
 
-def evaluate(model, env: gym.Env, episodes: int, seed: int) -> dict[str, float]:
-    """Mean over ``episodes`` held-out episodes (seeds ``seed + i``) of every scalar the task reports at the end."""
-    return Evaluation.of(rollout(env, model, seed=seed + i).info for i in range(episodes)).metrics
-
-
-def progress_callback(total: int, quiet: bool):
-    """An SB3 callback showing a tqdm bar over the training steps (ETA), silent under ``quiet`` or off a terminal
-    (SB3's own ``progress_bar`` needs ``rich``)."""
-    from stable_baselines3.common.callbacks import BaseCallback
-
-    class Progress(BaseCallback):
-        def __init__(self) -> None:
-            super().__init__()
-            self.bar = tqdm(total=total, desc="train", disable=True if quiet else None, dynamic_ncols=True)
-
-        def _on_step(self) -> bool:
-            self.bar.update(1)
-            return True
-
-        def _on_training_end(self) -> None:
-            self.bar.close()
-
-    return Progress()
+def format_curve(result: dict) -> str:
+    """The learning curve as aligned text rows: env steps, success, the task's metrics, training success."""
+    rows = result["curve"]
+    keys = [k for k in rows[0] if k != "env_steps"]
+    lines = ["env_steps  " + "  ".join(f"{k:>22}" for k in keys)]
+    lines += [f"{r['env_steps']:>9}  " + "  ".join(f"{r[k]:>22.3f}" for k in keys) for r in rows]
+    return "\n".join(lines)
 
 
 def main(argv: list[str] | None = None) -> dict:
     parser = argparse.ArgumentParser(prog="force-envs train", description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--task", choices=sorted(TEACHERS), default="polish", help="task (its env and variant)")
-    parser.add_argument("--robot", choices=("jaco", "floating"), default="floating", help="robot of the env")
-    parser.add_argument("--control", choices=("delta_pose", "variable_impedance"), default="delta_pose",
-                        help="the agent's action mode")
-    parser.add_argument("--control-hz", type=float, default=20.0, help="the agent's rate (Hz)")
-    parser.add_argument("--steps", type=int, default=20000, help="environment steps of training")
-    parser.add_argument("--demos", default=None, help="datasets root with the task's teacher demos")
-    parser.add_argument("--eval-episodes", type=int, default=5, help="deterministic evaluation episodes")
-    parser.add_argument("--seed", type=int, default=0, help="seed of SAC and the env")
-    parser.add_argument("--out", default="results/sac_polish", help="where to save the SB3 model (.zip)")
+    parser.add_argument("--task", choices=sorted(RL_TASKS), required=True, help="task (its teacher's key)")
+    parser.add_argument("--method", choices=METHODS, required=True, help="scratch, or a warm start")
+    parser.add_argument("--demos", required=True,
+                        help="datasets root holding the task's teacher demos (fixes the robot and variant)")
+    parser.add_argument("--base", default=None, help="residual only: a fitted LfD policy (.npz); default: fit it")
+    parser.add_argument("--steps", type=int, default=30000, help="env steps (agent steps) of training")
+    parser.add_argument("--seed", type=int, default=0, help="seed of SAC and the training env")
+    parser.add_argument("--eval-every", type=int, default=5000, help="env steps between learning-curve points")
+    parser.add_argument("--eval-episodes", type=int, default=5, help="deterministic evaluation episodes per point")
+    parser.add_argument("--agent-hz", type=float, default=AGENT_HZ, help="the agent's rate (Hz)")
+    parser.add_argument("--out", default=None, help="save the SB3 model here (.zip); refuses to overwrite")
+    parser.add_argument("--overwrite", action="store_true", help="replace --out and --json if they exist")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
-    parser.add_argument("--json", default=None, help="write the printed figures to this JSON file")
+    parser.add_argument("--json", default=None, help="write train.py's JSON contract to this file")
     args = parser.parse_args(argv)
-    from stable_baselines3 import SAC
 
-    info = TEACHERS[args.task]
-    make = lambda: gym.make(  # noqa: E731
-        info.env_id, robot=args.robot, control=args.control, control_hz=args.control_hz, **dict(info.env_kwargs)
-    )
-    env = make()
-    model = SAC(
-        "MultiInputPolicy",
-        env,
-        buffer_size=max(100_000, args.steps),
-        learning_starts=min(1000, args.steps),
-        seed=args.seed,
-        verbose=0,
-    )
-    seeded = 0
-    if args.demos:
-        ds = load_dataset(info.dataset_id, args.demos)
-        rate = 1.0 / ds.recover_environment().unwrapped.dt
-        if abs(rate - args.control_hz) > 1e-6:
-            raise SystemExit(f"demos were recorded at {rate} Hz; train with --control-hz {rate} to use them")
-        seeded = seed_replay_buffer(model.replay_buffer, demo_transitions(ds.iterate_episodes(), args.control))
-    t0 = time.perf_counter()
-    model.learn(total_timesteps=args.steps, callback=progress_callback(args.steps, args.quiet))
-    train_s = time.perf_counter() - t0
-    path = Path(args.out)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    model.save(path)
-    metrics = evaluate(model, make(), args.eval_episodes, seed=10_000 + args.seed)
-    figures = {
-        "task": args.task,
-        "control": args.control,
-        "control_hz": args.control_hz,
-        "steps": args.steps,
-        "demo_transitions": seeded,
-        "train_s": train_s,
-        "model": str(path) + ".zip",
-        **metrics,
-    }
-    print(
-        f"SAC {args.steps} steps ({train_s:.0f} s, {seeded} demo transitions seeded): "
-        + ", ".join(f"{k} {v:.3f}" for k, v in metrics.items())
-    )
-    write_json(args.json, figures)
-    return figures
+    for path in (args.out and Path(args.out).with_suffix(".zip"), args.json and Path(args.json)):
+        if path and path.exists() and not args.overwrite:
+            raise SystemExit(f"{path} exists; pass --overwrite to replace it")
+    rl = rl_task(args.task)
+    dataset = load_dataset(TEACHERS[rl.task].dataset_id, args.demos)
+    base = None
+    if args.base:
+        if args.method != "residual":
+            raise SystemExit("--base is for --method residual")
+        import policies
+
+        base = policies.load(args.base)
+    result = train_agent(rl, args.method, dataset, args.steps, seed=args.seed, eval_every=args.eval_every,
+                         eval_episodes=args.eval_episodes, agent_hz=args.agent_hz, base=base,
+                         checkpoint=Path(args.out) if args.out else None, quiet=args.quiet).to_json()
+    print(f"{args.task} {args.method} seed {args.seed}: {args.steps} steps in {result['wall_s']:.0f} s")
+    print(format_curve(result))
+    write_json(args.json, result)
+    return result
 
 
 if __name__ == "__main__":

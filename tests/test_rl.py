@@ -1,38 +1,200 @@
-"""RL warm start: teacher demos seed an SB3 replay buffer in the agent's action mode; SAC trains on top."""
+"""RL warm starts: demos resampled to the agent's rate, the residual wrapper, symmetric sampling, BC, the CLIs."""
 
 from __future__ import annotations
+
+import json
 
 import gymnasium as gym
 import numpy as np
 import pytest
 
 import force_envs  # noqa: F401
-from demos.polish_teacher import record_polish_demos
-from demos.recorder import write_dataset
-from policies.rl import demo_transitions, seed_replay_buffer
+from policies.experiments import cached_dataset
+from policies.protocol import rollout
+from policies.rl.demos import agent_env_kwargs, replay_demos
+from policies.rl.resample import agent_stride, force_equivalent_target, resample_actions
+from policies.rl.residual import RESIDUAL_DIM, ResidualWrapper
+from policies.rl.tasks import rl_task
+from tests.observations import KeyLog
 
 sb3 = pytest.importorskip("stable_baselines3")
 
-
-def test_demo_seeded_sac_trains(tmp_path):
-    run, env, _ = record_polish_demos("floating", [0.0], 1, seed=2)
-    ds = write_dataset(env, run, "force_envs/polish/rl-test-v0", tmp_path, description="test")
-    transitions = demo_transitions(ds.iterate_episodes(), "delta_pose")
-    n = ds.total_steps
-    assert transitions["actions"].shape == (n, 6) and np.all(np.abs(transitions["actions"]) <= 1.0)
-    assert transitions["dones"].sum() == 1  # the replay terminates at the path end
-    assert np.any(np.abs(transitions["actions"][:, 2]) > 0.05)  # the approach moves down
-
-    agent_env = gym.make("force_envs/Polish-v0", robot="floating", control="delta_pose", control_hz=125)
-    model = sb3.SAC("MultiInputPolicy", agent_env, buffer_size=5000, learning_starts=10, batch_size=32, seed=0)
-    assert seed_replay_buffer(model.replay_buffer, transitions) == n
-    assert model.replay_buffer.size() == n
-    model.learn(total_timesteps=30)
-    assert model.replay_buffer.size() == n + 30
-    action, _ = model.predict(agent_env.reset(seed=0)[0], deterministic=True)
-    assert agent_env.action_space.contains(action)
+BUTTON = rl_task("button")
 
 
-def test_unknown_action_mode_is_refused(tmp_path):
-    with pytest.raises(ValueError, match="impedance"):
-        demo_transitions([], "impedance")
+@pytest.fixture(scope="module")
+def data_root(tmp_path_factory):
+    return tmp_path_factory.mktemp("rl_data")
+
+
+@pytest.fixture(scope="module")
+def button_demos(data_root):
+    return cached_dataset(data_root, "button", "floating", 2, 0, quiet=True)
+
+
+@pytest.fixture(scope="module")
+def button_base(button_demos):
+    spec = BUTTON.spec
+    return spec.fit({key: button_demos for key in spec.datasets}, seed=0)
+
+
+def test_agent_stride_must_divide_the_demo_rate():
+    assert agent_stride(125.0, 25.0) == 5 and agent_stride(500.0, 25.0) == 20
+    with pytest.raises(ValueError, match="divide"):
+        agent_stride(125.0, 20.0)
+
+
+def test_force_equivalent_target_balances_the_measured_force():
+    # 10 N pushing the tool up (+z) at 1500 N/m: the target sits 6.67 mm below the TCP.
+    target = force_equivalent_target(np.array([0.4, 0.0, 0.1]), np.array([0.0, 0.0, 10.0]), np.full(3, 1500.0))
+    np.testing.assert_allclose(target, [0.4, 0.0, 0.1 - 10.0 / 1500.0])
+
+
+def test_resampled_demos_reproduce_the_demo_motion_at_the_agent_rate(button_demos):
+    """Button demos (100 Hz, kinesthetic) replayed as 25 Hz delta-pose actions: the TCP stays within 2 mm RMS of
+    the demonstrated one at every agent step (measured 0.5 mm) and every replay clicks the button as the demo did."""
+    env = gym.make(BUTTON.spec.task_env_id, **agent_env_kwargs(button_demos, "delta_pose"))
+    replay = replay_demos(env, button_demos, "delta_pose")
+    assert max(replay.tracking_rmse_m) < 0.002
+    assert all(replay.success)
+    n = sum(int(np.ceil(len(ep.rewards) / 4)) for ep in button_demos.iterate_episodes())
+    assert len(replay.transitions["actions"]) <= n
+    assert np.all(np.abs(replay.transitions["actions"]) <= 1.0)
+    assert not any(k.startswith("priv_") for k in replay.transitions["obs"])
+
+
+def test_resampling_without_the_force_term_presses_less(button_demos):
+    """The force-equivalent target is what makes the push: the demo's pushing steps lead the target below the
+    TCP (negative z action) more than its motion alone does."""
+    ep = next(button_demos.iterate_episodes())
+    actions = resample_actions(ep.observations, ep.infos, "delta_pose", 100.0)
+    no_force = {**ep.observations, "wrench_world": np.zeros_like(ep.observations["wrench_world"])}
+    motion_only = resample_actions(no_force, ep.infos, "delta_pose", 100.0)
+    assert actions[:, 2].min() < motion_only[:, 2].min() - 0.1
+
+
+def _executed_actions(env: gym.Env) -> tuple[gym.Env, list]:
+    log: list = []
+
+    class Log(gym.Wrapper):
+        def step(self, action):
+            log.append(np.array(action, copy=True))
+            return self.env.step(action)
+
+    return Log(env), log
+
+
+def test_zero_residual_is_the_base_policy_bit_for_bit(button_demos, button_base):
+    kwargs = {**agent_env_kwargs(button_demos, "impedance", button_base.control_hz), "max_episode_seconds": 3.0}
+    plain, plain_log = _executed_actions(gym.make(BUTTON.spec.task_env_id, **kwargs))
+    expected = rollout(plain, button_base, seed=5)
+    inner, inner_log = _executed_actions(gym.make(BUTTON.spec.task_env_id, **kwargs))
+    env = ResidualWrapper(inner, button_base)
+    obs, _ = env.reset(seed=5)
+    done = False
+    while not done:
+        obs, _, terminated, truncated, info = env.step(np.zeros(RESIDUAL_DIM, dtype=np.float32))
+        done = terminated or truncated
+    assert len(inner_log) == len(plain_log) == expected.steps
+    np.testing.assert_array_equal(np.stack(inner_log), np.stack(plain_log))
+    assert info["is_success"] == expected.info["is_success"]
+    # a non-zero residual changes the commands, within its bounds
+    command = plain_log[50]
+    moved = env.corrected(command, np.ones(RESIDUAL_DIM))
+    np.testing.assert_allclose(moved[:3] - command[:3], env.bounds.pos_m, rtol=1e-5)
+    np.testing.assert_allclose(moved[18:21] - command[18:21], env.bounds.force_n, rtol=1e-5)
+    with pytest.raises(ValueError, match="finite"):
+        env.step(np.full(RESIDUAL_DIM, np.nan))
+
+
+class _Spy:
+    """``base`` with every observation key it is given and reads logged (:class:`tests.observations.KeyLog`)."""
+
+    def __init__(self, base) -> None:
+        self.base, self.given, self.seen = base, set(), set()
+        self.control, self.control_hz = base.control, base.control_hz
+
+    def reset(self, seed=None):
+        self.base.reset(seed)
+
+    def predict(self, observation, state=None, episode_start=None, deterministic=True):
+        self.given |= set(observation)
+        return self.base.predict(KeyLog(observation, self.seen), state, episode_start, deterministic)
+
+
+def test_nothing_privileged_reaches_the_agent_or_the_base(button_demos, button_base):
+    kwargs = {**agent_env_kwargs(button_demos, "impedance", button_base.control_hz), "privileged": True,
+              "max_episode_seconds": 0.5}
+    spy = _Spy(button_base)
+    env = ResidualWrapper(gym.make(BUTTON.spec.task_env_id, **kwargs), spy)
+    assert not any(k.startswith("priv_") for k in env.observation_space.spaces)
+    obs, _ = env.reset(seed=0)
+    assert any(k.startswith("priv_") for k in env.unwrapped.observation_space.spaces)  # the env has them
+    obs, *_ = env.step(np.zeros(RESIDUAL_DIM))
+    assert "base_command" in obs and not any(k.startswith("priv_") for k in obs)
+    assert env.observation_space.contains({k: np.asarray(v) for k, v in obs.items()})
+    assert spy.seen and not any(k.startswith("priv_") for k in spy.given | spy.seen)
+
+
+def test_symmetric_sampling_draws_half_of_each_batch_from_the_demos():
+    from policies.rl.buffers import SymmetricReplayBuffer
+
+    obs_space = gym.spaces.Dict({"x": gym.spaces.Box(-1, 1, (2,))})
+    act_space = gym.spaces.Box(-1, 1, (1,))
+    buffer = SymmetricReplayBuffer(200, obs_space, act_space, device="cpu", demo_size=50)
+    one = {"x": np.zeros((1, 2), np.float32)}
+    demos = {"obs": {"x": np.zeros((20, 2))}, "next_obs": {"x": np.zeros((20, 2))},
+             "actions": np.zeros((20, 1)), "rewards": np.ones(20), "dones": np.zeros(20, bool)}
+    assert buffer.add_demos(demos) == 20
+    assert float(buffer.sample(16).rewards.sum()) == 16  # no experience yet: all from the demos
+    for _ in range(100):
+        buffer.add(one, one, np.zeros((1, 1)), np.zeros(1), np.zeros(1), [{}])
+    batch = buffer.sample(64)
+    assert batch.rewards.shape == (64, 1) and float(batch.rewards.sum()) == 32
+    assert batch.observations["x"].shape == (64, 2)
+
+
+def test_behaviour_cloning_fits_the_demo_actions(button_demos):
+    from policies.rl.bc import behaviour_clone
+
+    env = gym.make(BUTTON.spec.task_env_id, **agent_env_kwargs(button_demos, "delta_pose"))
+    replay = replay_demos(env, button_demos, "delta_pose")
+    model = sb3.SAC("MultiInputPolicy", env, seed=0, buffer_size=100, policy_kwargs={"net_arch": [32, 32]})
+    losses = behaviour_clone(model, replay.transitions["obs"], replay.transitions["actions"], gradient_steps=150,
+                             log_std=-2.0)
+    assert losses[-1] < 0.5 * losses[0]
+    assert np.allclose(model.actor.log_std.bias.detach().numpy(), -2.0)
+
+
+@pytest.mark.parametrize("method", ["bc", "residual"])
+def test_warm_starts_begin_where_the_demos_are(method, button_demos, button_base):
+    """A few hundred steps of each warm start: the curve's first point is the clone / the base (residual: the
+    LfD policy's own success, which is 1 on this episode), and the JSON object has train.py's keys."""
+    from policies.rl.training import SACSettings, train_agent
+
+    settings = SACSettings(bc_gradient_steps=300, burn_in_steps=20, residual_burn_in=40)
+    result = train_agent(BUTTON, method, button_demos, steps=60, seed=0, eval_every=30, eval_episodes=1,
+                         base=button_base if method == "residual" else None, settings=settings, quiet=True)
+    out = result.to_json()
+    assert {"task", "method", "seed", "steps", "agent_hz", "wall_s", "curve", "final"} <= set(out)
+    assert [r["env_steps"] for r in out["curve"]] == [0, 30, 60]
+    assert set(out["curve"][0]) == {"env_steps", "success_rate", "force_rmse_n", "train_success_rate"}
+    if method == "residual":
+        assert out["curve"][0]["success_rate"] == 1.0
+    else:
+        assert out["details"]["demo_replay_success_rate"] == 1.0
+
+
+def test_train_cli_writes_the_contract_and_refuses_to_overwrite(button_demos, data_root, tmp_path):
+    from scripts import train
+
+    root = next(p for p in data_root.iterdir() if p.name.startswith("button-"))
+    out = tmp_path / "r.json"
+    argv = ["--task", "button", "--method", "scratch", "--demos", str(root), "--steps", "40", "--eval-every", "40",
+            "--eval-episodes", "1", "--quiet", "--json", str(out), "--out", str(tmp_path / "ckpt")]
+    train.main(argv)
+    data = json.loads(out.read_text())
+    assert data["method"] == "scratch" and data["agent_hz"] == 25.0 and len(data["curve"]) == 2
+    assert (tmp_path / "ckpt.zip").exists()
+    with pytest.raises(SystemExit, match="overwrite"):
+        train.main(argv)

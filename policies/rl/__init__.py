@@ -1,6 +1,4 @@
-"""Warm starts for RL from demonstrations and LfD policies: demo transitions in an RL action mode and replay-buffer
-seeding (:mod:`policies.rl.demos`)."""
-
-from policies.rl.demos import demo_transitions, seed_replay_buffer
-
-__all__ = ["demo_transitions", "seed_replay_buffer"]
+"""RL warm starts from the LfD layer: demos at the agent's rate (:mod:`~policies.rl.resample`,
+:mod:`~policies.rl.demos`), symmetric demo sampling (:mod:`~policies.rl.buffers`), behaviour cloning of SB3's actor
+(:mod:`~policies.rl.bc`), residual RL on a task policy (:mod:`~policies.rl.residual`) and the methods compared
+(:mod:`~policies.rl.methods`). Everything that imports torch or stable-baselines3 is imported on use."""
