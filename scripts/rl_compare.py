@@ -8,9 +8,10 @@ teacher beside them.
 
 Records the task's teacher demos into ``--data`` if they are not there (``--demos`` episodes, default the paper's
 number), fits the task's LfD policy once (the residual's base), and trains each (method, seed) in its own worker
-process with one torch / BLAS thread (``--workers``, default 2: one per core). Prints per method the success at
-0 / 10k / 20k / 30k env steps, the task's main metrics at the end, the env steps to 80 % of the teacher's success
-and the wall time; writes rl_compare.py's JSON contract (docs/design.md "Result files") and the curves
+process with one torch / BLAS thread (``--workers``, default 2: one per core); each run's checkpoint and JSON object
+land in ``--out`` as it finishes (an earlier comparison's are kept unless ``--overwrite``). Prints per method the
+success at 0 / 10k / 20k / 30k env steps, the task's main metrics at the end, the env steps to 80 % of the teacher's
+success and the wall time; writes rl_compare.py's JSON contract (docs/design.md "Result files") and the curves
 (``rl_<task>.png`` in ``--plots``).
 """
 
@@ -62,6 +63,7 @@ def main(argv: list[str] | None = None) -> dict:
     parser.add_argument("--quick", action="store_true", help="smoke run: 1 seed, 300 steps, 1 episode a point")
     parser.add_argument("--json", default=None, help="write rl_compare.py's JSON contract here")
     parser.add_argument("--plots", default=None, help="folder for the learning-curve figure")
+    parser.add_argument("--overwrite", action="store_true", help="replace the run files of an earlier comparison")
     parser.add_argument("--quiet", action="store_true", help="no progress bars")
     args = parser.parse_args(argv)
     if args.quick:
@@ -73,7 +75,12 @@ def main(argv: list[str] | None = None) -> dict:
                             args.eval_episodes, demos, args.robot, Path(args.data), Path(args.out), args.agent_hz)
     backend = RayBackend(args.ray or None) if args.ray is not None else LocalBackend(args.workers)
     t0 = time.perf_counter()
-    result = compare(comparison, backend, quiet=args.quiet)
+    if args.json and Path(args.json).exists() and not args.overwrite:
+        raise SystemExit(f"{args.json} exists; pass --overwrite to replace it")
+    try:
+        result = compare(comparison, backend, quiet=args.quiet, overwrite=args.overwrite)
+    except FileExistsError as exc:
+        raise SystemExit(f"{exc} (--overwrite)") from exc
     at = [s for s in (0, 10_000, 20_000, 30_000) if s <= args.steps] or [0, args.steps]
     rows = summary_rows(result, at)
     result["summary"] = rows

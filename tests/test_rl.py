@@ -166,23 +166,20 @@ def test_behaviour_cloning_fits_the_demo_actions(button_demos):
     assert np.allclose(model.actor.log_std.bias.detach().numpy(), -2.0)
 
 
-@pytest.mark.parametrize("method", ["bc", "residual"])
-def test_warm_starts_begin_where_the_demos_are(method, button_demos, button_base):
-    """A few hundred steps of each warm start: the curve's first point is the clone / the base (residual: the
-    LfD policy's own success, which is 1 on this episode), and the JSON object has train.py's keys."""
+def test_bc_warm_start_trains_from_replayed_demos(button_demos):
+    """A short bc run: the demos replay successfully in the agent's env, the curve has a point at 0 and every
+    ``eval_every`` steps, and the JSON object has train.py's keys (the residual's start is checked against the LfD
+    policy in the rl-compare test)."""
     from policies.rl.training import SACSettings, train_agent
 
-    settings = SACSettings(bc_gradient_steps=300, burn_in_steps=20, residual_burn_in=40)
-    result = train_agent(BUTTON, method, button_demos, steps=60, seed=0, eval_every=30, eval_episodes=1,
-                         base=button_base if method == "residual" else None, settings=settings, quiet=True)
-    out = result.to_json()
+    settings = SACSettings(bc_gradient_steps=300, burn_in_steps=20)
+    out = train_agent(BUTTON, "bc", button_demos, steps=60, seed=0, eval_every=30, eval_episodes=1,
+                      settings=settings, quiet=True).to_json()
     assert {"task", "method", "seed", "steps", "agent_hz", "wall_s", "curve", "final"} <= set(out)
     assert [r["env_steps"] for r in out["curve"]] == [0, 30, 60]
     assert set(out["curve"][0]) == {"env_steps", "success_rate", "force_rmse_n", "train_success_rate"}
-    if method == "residual":
-        assert out["curve"][0]["success_rate"] == 1.0
-    else:
-        assert out["details"]["demo_replay_success_rate"] == 1.0
+    assert out["details"]["demo_replay_success_rate"] == 1.0
+    assert out["details"]["bc_loss_first_last"][1] < out["details"]["bc_loss_first_last"][0]
 
 
 def test_train_cli_writes_the_contract_and_refuses_to_overwrite(button_demos, data_root, tmp_path):
@@ -198,3 +195,23 @@ def test_train_cli_writes_the_contract_and_refuses_to_overwrite(button_demos, da
     assert (tmp_path / "ckpt.zip").exists()
     with pytest.raises(SystemExit, match="overwrite"):
         train.main(argv)
+
+
+def test_rl_compare_runs_methods_beside_the_lfd_policy_and_the_teacher(button_demos, data_root, tmp_path):
+    from scripts import rl_compare
+
+    out = tmp_path / "c.json"
+    argv = ["--task", "button", "--methods", "scratch", "residual", "--seeds", "1", "--steps", "30",
+            "--eval-every", "30", "--eval-episodes", "1", "--demos", "2", "--robot", "floating", "--data",
+            str(data_root), "--out", str(tmp_path / "runs"), "--workers", "1", "--quiet", "--json", str(out),
+            "--plots", str(tmp_path)]
+    rl_compare.main(argv)
+    data = json.loads(out.read_text())
+    assert {"task", "runs", "lfd", "teacher"} <= set(data)
+    assert [(r["method"], r["seed"]) for r in data["runs"]] == [("scratch", 0), ("residual", 0)]
+    residual = data["runs"][1]
+    assert residual["curve"][0]["success_rate"] == data["lfd"]["success_rate"]  # a zero residual is the base
+    assert residual["curve"][0]["force_rmse_n"] == data["lfd"]["force_rmse_n"]
+    assert (tmp_path / "rl_button.png").exists() and (tmp_path / "runs" / "button-residual-seed0.json").exists()
+    with pytest.raises(SystemExit, match="overwrite"):
+        rl_compare.main(argv)

@@ -55,17 +55,27 @@ def _dataset(c: Comparison) -> Any:
     return cached_dataset(c.data_root, c.task, c.robot, c.demos, 0, quiet=True)
 
 
+def run_files(c: Comparison, method: str, seed: int) -> tuple[Path, Path]:
+    """Where run (``method``, ``seed``) keeps its SB3 checkpoint (``.zip``) and its train.py JSON object."""
+    stem = c.work_dir / f"{c.task}-{method}-seed{seed}"
+    return stem.with_suffix(".zip"), stem.with_suffix(".json")
+
+
 def _train(c: Comparison, method: str, seed: int, base_file: str) -> dict[str, Any]:
-    """One run in a worker: returns train.py's JSON object."""
+    """One run in a worker: saves its checkpoint and JSON object (so a finished run survives a later failure) and
+    returns the object."""
     import torch
 
     import policies
+    from scripts._common import write_json
 
     torch.set_num_threads(1)
     base = policies.load(base_file) if method == "residual" else None
-    checkpoint = c.work_dir / f"{c.task}-{method}-seed{seed}"
-    return train_agent(rl_task(c.task), method, _dataset(c), c.steps, seed, c.eval_every, c.eval_episodes,
-                       c.agent_hz, base, checkpoint, SACSettings(), quiet=True).to_json()
+    checkpoint, record = run_files(c, method, seed)
+    result = train_agent(rl_task(c.task), method, _dataset(c), c.steps, seed, c.eval_every, c.eval_episodes,
+                         c.agent_hz, base, checkpoint, SACSettings(), quiet=True).to_json()
+    write_json(str(record), result)
+    return result
 
 
 def lfd_line(rl: RLTask, dataset: Any, base: Any, episodes: int) -> dict[str, float]:
@@ -85,10 +95,14 @@ def teacher_line(rl: RLTask, robot: str, episodes: int) -> dict[str, float]:
     return {"success_rate": ev.success_rate, **{k: ev.metrics.get(v, math.nan) for k, v in rl.metrics.items()}}
 
 
-def compare(c: Comparison, backend: Any, quiet: bool = False) -> dict[str, Any]:
-    """Run the comparison; returns rl_compare.py's JSON contract (docs/design.md "Result files")."""
+def compare(c: Comparison, backend: Any, quiet: bool = False, overwrite: bool = False) -> dict[str, Any]:
+    """Run the comparison; returns rl_compare.py's JSON contract (docs/design.md "Result files"). Refuses to
+    replace the checkpoints or run files of an earlier comparison in ``c.work_dir`` unless ``overwrite``."""
     import policies
 
+    existing = [str(p) for m in c.methods for s in range(c.seeds) for p in run_files(c, m, s) if p.exists()]
+    if existing and not overwrite:
+        raise FileExistsError(f"{len(existing)} run files exist (e.g. {existing[0]}); pass overwrite=True")
     rl = rl_task(c.task)
     dataset = _dataset(c)
     c.work_dir.mkdir(parents=True, exist_ok=True)
