@@ -22,7 +22,10 @@ takes effect over a few steps. With a zero residual every command is the base's 
 (``tests/test_rl.py``). The agent observes the env's public observation plus ``base_command`` (19 floats, + the
 gripper's 1 where there is one): the base's target relative to the TCP (3, m), its quaternion (4), ``log1p`` of its
 translational and rotational stiffness (3 + 3), its feed-forward wrench (6, N and N m). The reward is the sum of the
-env's rewards over the ``r`` steps; ``info`` is the last step's. The base policy sees only public observations.
+env's rewards over the ``r`` steps minus ``cost * mean(a^2)``, a prior toward the base (a KL-style regulariser, as
+in KL-regularised RL toward a behaviour policy): with none, SAC's actor climbed the critic's extrapolation away
+from zero and Button's success fell from 1.0 to 0.4-0.8 within 10k steps. ``info`` is the last step's plus
+``residual_cost``. The base policy sees only public observations.
 """
 
 from __future__ import annotations
@@ -60,10 +63,11 @@ class ResidualWrapper(gym.Wrapper):
         base: the task policy (protocol :class:`policies.protocol.TaskPolicy`).
         agent_hz: the agent's rate (Hz); must divide ``base.control_hz``.
         bounds: the residual's scale.
+        cost: reward cost of a residual, per agent step, times the mean of its squared (normalised) components.
     """
 
     def __init__(self, env: gym.Env, base: TaskPolicy, agent_hz: float = AGENT_HZ,
-                 bounds: ResidualBounds | None = None) -> None:
+                 bounds: ResidualBounds | None = None, cost: float = 0.05) -> None:
         super().__init__(env)
         inner = env.unwrapped
         if base.control != "impedance" or inner.mode.name != "impedance":
@@ -71,7 +75,10 @@ class ResidualWrapper(gym.Wrapper):
                              f"{base.control!r} on env {inner.mode.name!r}")
         if abs(inner.dt * base.control_hz - 1.0) > 1e-9:
             raise ValueError(f"the env runs at {1 / inner.dt:g} Hz, the base policy at {base.control_hz:g} Hz")
+        if not (np.isfinite(cost) and cost >= 0.0):
+            raise ValueError(f"cost must be a finite number >= 0, got {cost!r}")
         self.base = base
+        self.cost = float(cost)
         self.bounds = bounds or ResidualBounds()
         self.stride = agent_stride(base.control_hz, agent_hz)
         self._gripper = env.action_space.shape[0] == 25
@@ -105,7 +112,8 @@ class ResidualWrapper(gym.Wrapper):
             if terminated or truncated:
                 break
         self._command = self._base_command()
-        return self._agent_observation(), total, terminated, truncated, info
+        penalty = self.cost * float(np.mean(a**2))
+        return self._agent_observation(), total - penalty, terminated, truncated, {**info, "residual_cost": penalty}
 
     def corrected(self, command: np.ndarray, residual: np.ndarray) -> np.ndarray:
         """The base's impedance ``command`` (24/25,) plus a clipped ``residual`` (10,) scaled by the bounds."""

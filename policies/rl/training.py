@@ -68,12 +68,13 @@ class SACSettings:
     burn_in_steps: int = 2000  #: critic updates on the demos before bc fine-tuning
     demo_fraction: float = 0.5  #: RLPD's symmetric sampling
     utd: int = 2  #: demo_replay's gradient steps per env step (RLPD uses up to 20 with an ensemble; 2 fits 2 cores)
-    residual_log_std: float = -2.5
+    residual_log_std: float = -2.0  #: pre-tanh std 0.14 of the bounds: enough spread for the critic to see actions
     residual_ent_coef: float = 0.001
     residual_burn_in: int = 2000  #: env steps with the actor frozen (the residual stays at zero mean)
     #: the residual actor's learning rate relative to the critics': Adam moves a zeroed mean head to saturation
-    #: within ~500 steps at the full 3e-4 (Button: 10/10 -> 0/10 right after the burn-in)
-    residual_actor_lr_scale: float = 0.1
+    #: within ~500 steps at the full 3e-4 (Button: 1.0 -> 0.0 success right after the burn-in), and at 0.1x Button
+    #: still fell to 0.4-0.8 within 10k steps (without the residual cost)
+    residual_actor_lr_scale: float = 0.03
 
 
 class Greedy:
