@@ -143,3 +143,20 @@ def test_bad_values_raise():
         _env().reset(seed=0, options={"reference": [1, 2]})
     with pytest.raises(ValueError, match="episodes"):
         record("floating", 0, seed=0)
+
+
+def test_shaping_telescopes_so_lingering_earns_nothing(env):
+    """The dense terms are potential-based: a successful demonstration earns the two +5 bonuses plus at most
+    Phi's 0.4, whatever its length (per-step terms would add up to hundreds over its ~850 steps)."""
+
+    class Rewards(gym.Wrapper):
+        def step(self, action):
+            out = self.env.step(action)
+            self.rewards.append(out[1])
+            return out
+
+    log = Rewards(env)
+    log.rewards = []
+    info = demonstrate(log, 0)
+    assert info["is_success"]
+    assert 9.9 < sum(log.rewards) <= 10.4

@@ -48,10 +48,13 @@ and with ``privileged=True``: ``priv_button_height`` (1,) true cap top height at
 (1,) current travel (m), ``priv_contact_force`` (1,) the true contact force on the tool (N), ``priv_pressed`` (1,)
 1 while pressed.
 
-Reward (per control step): before the first click 0.1 (1 - min(d / 0.1 m, 1)) + 0.2 travel / 3 mm, with d the
-TCP's distance from the cap top; +5 at the first click; after it 0.1 + 0.1 min(h / 30 mm, 1) once released, with h
-the TCP height above the cap top; +5 at the end (success held still); -5 for each further click; -0.01 per N of
-contact force over 40 N.
+Reward (per control step): +5 at the first click; +5 at the end (success held still); -5 for each further click;
+-0.01 per N of contact force over 40 N; plus potential-based shaping (Ng et al. 1999), the change of
+Phi = 0.1 (1 - min(d / 0.1 m, 1)) + 0.2 min(travel / 3 mm, 1) before the first click (d the TCP's distance from the
+cap top), 0.3 after it while pressed, and 0.3 + 0.1 min(h / 30 mm, 1) once released (h the TCP height above the cap
+top). The shaping sums to Phi's change over the episode (at most 0.4), so it cannot be farmed and does not depend on
+the control rate: a per-step 0.1-0.2 after the release (this reward's first form) paid a residual RL agent more for
+hovering until the time limit (up to ~160) than for finishing (+5), and it learned to.
 
 Episode end: terminated when successful with the pen held still (TCP speed below 0.02 m/s), so that demonstrations
 end where the person stopped, not on the retraction threshold (an average of demonstrations cut at 30 mm would end
@@ -319,6 +322,7 @@ class ButtonTask(Task):
         self.depth = 0.0
         self.force_true = 0.0
         self._success = False
+        self._potential: float | None = None  # Phi of the previous step (None before the first)
 
     def reset(self, model, data, rng, options):
         self.reference = reference_from_options(options, self.reference)
@@ -357,7 +361,10 @@ class ButtonTask(Task):
         released = self.clicks >= 1 and not self.pressed
         self._success = success = self.clicks == 1 and released and not in_contact and height >= RETRACT_HEIGHT
         terminated = success and float(np.sqrt(state.tcp_linvel @ state.tcp_linvel)) < REST_SPEED
-        reward += self._shaping(state.tcp_pos, depth, height, released) + 5.0 * terminated
+        potential = self._potential_of(state.tcp_pos, depth, height, released)
+        shaping = 0.0 if self._potential is None else potential - self._potential
+        self._potential = potential
+        reward += shaping + 5.0 * terminated
         info = {
             "is_success": success,
             "pressed": self.pressed,
@@ -381,14 +388,15 @@ class ButtonTask(Task):
             self.pressed = False
         return 0.0
 
-    def _shaping(self, tcp_pos: np.ndarray, depth: float, height: float, released: bool) -> float:
-        """Dense reward: toward and into the button before the click, up and away once released after it."""
+    def _potential_of(self, tcp_pos: np.ndarray, depth: float, height: float, released: bool) -> float:
+        """The shaping potential Phi (module docstring): toward and into the button before the click, up and away
+        once released after it."""
         if self.clicks == 0:
             d = float(np.linalg.norm(tcp_pos - self.cap_top))
             return 0.1 * (1.0 - min(d / 0.1, 1.0)) + 0.2 * min(depth / self.button.click_depth, 1.0)
         if released:
-            return 0.1 + 0.1 * min(max(height, 0.0) / RETRACT_HEIGHT, 1.0)
-        return 0.0
+            return 0.3 + 0.1 * min(max(height, 0.0) / RETRACT_HEIGHT, 1.0)
+        return 0.3
 
     def episode_metrics(self) -> dict[str, Any]:
         return {
