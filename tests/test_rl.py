@@ -13,7 +13,7 @@ from policies.experiments import cached_dataset
 from policies.protocol import rollout
 from policies.rl.demos import agent_env_kwargs, replay_demos
 from policies.rl.resample import agent_stride, force_equivalent_target, resample_actions
-from policies.rl.residual import RESIDUAL_DIM, ResidualWrapper
+from policies.rl.residual import RESIDUAL_DIM, ResidualBounds, ResidualWrapper
 from policies.rl.tasks import rl_task
 from tests.observations import KeyLog
 
@@ -105,6 +105,10 @@ def test_zero_residual_is_the_base_policy_bit_for_bit(button_demos, button_base)
     np.testing.assert_allclose(moved[18:21] - command[18:21], env.bounds.force_n, rtol=1e-5)
     with pytest.raises(ValueError, match="finite"):
         env.step(np.full(RESIDUAL_DIM, np.nan))
+    with pytest.raises(ValueError, match="force_n"):
+        ResidualBounds(force_n=-1.0)
+    with pytest.raises(ValueError, match="cost"):
+        ResidualWrapper(inner, button_base, cost=float("nan"))
 
 
 class _Spy:

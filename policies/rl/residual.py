@@ -54,6 +54,12 @@ class ResidualBounds:
     force_n: float = 2.0
     log_stiffness: float = 0.3
 
+    def __post_init__(self) -> None:
+        for name in ("pos_m", "rot_rad", "force_n", "log_stiffness"):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and np.isfinite(value) and value >= 0.0):
+                raise ValueError(f"ResidualBounds.{name} must be a finite number >= 0, got {value!r}")
+
 
 class ResidualWrapper(gym.Wrapper):
     """An agent-rate env whose actions are residuals on ``base``'s impedance commands (see the module docstring).
