@@ -15,11 +15,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import gymnasium as gym
 import numpy as np
 
 from policies.evaluation import evaluate_teacher
-from policies.rl.demos import agent_env_kwargs
 from policies.rl.tasks import RLTask, rl_task
 from policies.rl.training import EVAL_SEED, METHODS, SACSettings, evaluate, train_agent
 
@@ -80,9 +78,7 @@ def _train(c: Comparison, method: str, seed: int, base_file: str) -> dict[str, A
 
 def lfd_line(rl: RLTask, dataset: Any, base: Any, episodes: int) -> dict[str, float]:
     """The LfD policy on the evaluation episodes, at its own rate, as the agents are evaluated."""
-    env = gym.make(rl.spec.task_env_id, **agent_env_kwargs(dataset, "impedance", base.control_hz))
-    if rl.reset_options is not None:
-        env.reset(options=rl.reset_options(dataset, base.control_hz))
+    env = rl.make_env(dataset, "impedance", base.control_hz)
     try:
         return evaluate(base, env, rl, episodes)
     finally:
@@ -106,7 +102,7 @@ def compare(c: Comparison, backend: Any, quiet: bool = False, overwrite: bool = 
     rl = rl_task(c.task)
     dataset = _dataset(c)
     c.work_dir.mkdir(parents=True, exist_ok=True)
-    base = rl.spec.fit({key: dataset for key in rl.spec.datasets}, seed=0)
+    base = rl.fit_base(dataset, seed=0)
     base_file = policies.save(base, c.work_dir / f"{c.task}-{rl.base}.npz", label=rl.spec.key)
     jobs = [(c, m, s, str(base_file)) for m in c.methods for s in range(c.seeds)]
     runs = backend.map(_train, jobs, desc=f"rl {c.task}", quiet=quiet)

@@ -8,7 +8,10 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
+import gymnasium as gym
+
 from force_envs.reference import DemoReference, reference_from_episodes
+from policies.rl.demos import agent_env_kwargs
 from policies.rl.resample import agent_stride
 from policies.tasks.registry import PolicySpec, get_policy
 
@@ -45,6 +48,18 @@ class RLTask:
     @property
     def spec(self) -> PolicySpec:
         return get_policy(self.task, self.base)
+
+    def fit_base(self, dataset: Any, seed: int = 0) -> Any:
+        """The base LfD policy fitted on ``dataset`` with its registered fit."""
+        return self.spec.fit({key: dataset for key in self.spec.datasets}, seed=seed)
+
+    def make_env(self, dataset: Any, control: str, control_hz: float) -> gym.Env:
+        """The task's env as the demos were recorded (robot, variant), in ``control`` mode at ``control_hz``, with
+        the task's reset options applied (the task keeps them across resets)."""
+        env = gym.make(self.spec.task_env_id, **agent_env_kwargs(dataset, control, control_hz))
+        if self.reset_options is not None:
+            env.reset(options=self.reset_options(dataset, control_hz))
+        return env
 
 
 RL_TASKS: dict[str, RLTask] = {

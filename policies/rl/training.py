@@ -40,7 +40,7 @@ import numpy as np
 from policies.evaluation import Evaluation
 from policies.progress import progress
 from policies.protocol import TaskPolicy, rollout
-from policies.rl.demos import DemoReplay, agent_env_kwargs, replay_demos, seed_replay_buffer
+from policies.rl.demos import DemoReplay, replay_demos, seed_replay_buffer
 from policies.rl.resample import AGENT_HZ
 from policies.rl.residual import ResidualWrapper
 from policies.rl.tasks import RLTask
@@ -90,19 +90,11 @@ class Greedy:
 def make_agent_env(rl: RLTask, dataset: Any, method: str, agent_hz: float = AGENT_HZ,
                    base: TaskPolicy | None = None) -> gym.Env:
     """The env the agent of ``method`` acts in, with the task's reset options applied (kept across resets)."""
-    spec = rl.spec
-    if method == "residual":
-        if base is None:
-            raise ValueError("the residual method needs a base policy")
-        inner = gym.make(spec.task_env_id, **agent_env_kwargs(dataset, "impedance", base.control_hz))
-        env: gym.Env = ResidualWrapper(inner, base, agent_hz)
-        rate = base.control_hz
-    else:
-        env = gym.make(spec.task_env_id, **agent_env_kwargs(dataset, AGENT_CONTROL, agent_hz))
-        rate = agent_hz
-    if rl.reset_options is not None:
-        env.reset(options=rl.reset_options(dataset, rate))
-    return env
+    if method != "residual":
+        return rl.make_env(dataset, AGENT_CONTROL, agent_hz)
+    if base is None:
+        raise ValueError("the residual method needs a base policy")
+    return ResidualWrapper(rl.make_env(dataset, "impedance", base.control_hz), base, agent_hz)
 
 
 def evaluate(policy: Any, env: gym.Env, rl: RLTask, episodes: int) -> dict[str, float]:
@@ -267,7 +259,7 @@ def train_agent(rl: RLTask, method: str, dataset: Any, steps: int, seed: int = 0
     settings = settings or SACSettings()
     t0 = time.perf_counter()
     if method == "residual" and base is None:
-        base = rl.spec.fit({key: dataset for key in rl.spec.datasets}, seed=seed)
+        base = rl.fit_base(dataset, seed)
     env = make_agent_env(rl, dataset, method, agent_hz, base)
     eval_env = make_agent_env(rl, dataset, method, agent_hz, base)
     demos = None
