@@ -243,6 +243,7 @@ def write_dataset(
                 dataset_id=dataset_id,
                 buffer=buffers,
                 env=env.spec,
+                eval_env=env.spec,  # the recording env; stated so Minari does not warn on every recording
                 algorithm_name="scripted-human teacher",
                 author="force_envs",
                 code_permalink="demos/",

@@ -16,7 +16,10 @@ raw wall time is the cost of everything the env adds (targets: <= 1.15 at 20 Hz,
 
 ``--all`` also times vector envs ("vector" rows): Polish at 20 Hz in delta-pose mode, each env pressing its pad
 into the workpiece, stepped as one env, as ``gym.make_vec(..., vectorization_mode="async")`` and as SB3's
-``SubprocVecEnv`` with ``--num-envs`` workers; speedup = vector steps/s (all envs) / one env's steps/s.
+``SubprocVecEnv`` with ``--num-envs`` workers, all on the same path; speedup = vector steps/s (all envs) / one
+env's steps/s. The "independent" row runs ``--num-envs`` processes that each step their own env with no
+communication: what the machine allows any vector env (on the 2-core machine 1.7-1.8x, not 2: each core slows
+when both are busy).
 """
 
 from __future__ import annotations
@@ -219,6 +222,10 @@ def _make_polish() -> gym.Env:
     return gym.make(VECTOR_ID, **_VECTOR_KW)
 
 
+#: Every vector-bench env runs the same path, so each row times the same workload (seeds only draw the path).
+_VECTOR_OPTIONS = {"path_angle": 0.0}
+
+
 def _steps_per_s(step, reset, num_envs: int, steps: int) -> float:
     """Env steps per wall second (all ``num_envs`` envs) of ``steps`` calls of ``step()`` after ``reset()`` and a
     one-second settle into contact."""
@@ -231,22 +238,37 @@ def _steps_per_s(step, reset, num_envs: int, steps: int) -> float:
     return num_envs * steps / (time.perf_counter() - t)
 
 
+def _one_env_rate(steps: int) -> float:
+    """One env's steps/s, in this process (a pool worker's task for the ceiling row)."""
+    env = _make_polish()
+    rate = _steps_per_s(lambda: env.step(_PRESS), lambda: env.reset(seed=0, options=_VECTOR_OPTIONS), 1, steps)
+    env.close()
+    return rate
+
+
 def bench_vector(num_envs: int, steps: int) -> list[dict]:
-    """Vector rows: one env, Gymnasium's async vector env and SB3's ``SubprocVecEnv``, each pressing into the
-    Polish workpiece at 20 Hz (delta pose); speedup relative to the one env."""
+    """Vector rows: one env, ``num_envs`` independent processes each stepping its own env (no communication: the
+    machine's ceiling for any vector env), Gymnasium's async vector env and SB3's ``SubprocVecEnv``, each env
+    pressing into the Polish workpiece along the same path at 20 Hz (delta pose); speedup relative to one env."""
+    import multiprocessing
+
     from stable_baselines3.common.vec_env import SubprocVecEnv
 
-    single = _make_polish()
-    one = _steps_per_s(lambda: single.step(_PRESS), lambda: single.reset(seed=0), 1, steps)
-    single.close()
-    batch = np.repeat(_PRESS[None], num_envs, axis=0)
+    one = _one_env_rate(steps)
     rows = [{"task": "polish", "num_envs": 1, "mode": "single", "steps_per_s": one, "speedup": 1.0}]
+    with multiprocessing.get_context("spawn").Pool(num_envs) as pool:
+        rate = sum(pool.map(_one_env_rate, [steps] * num_envs))
+    rows.append(
+        {"task": "polish", "num_envs": num_envs, "mode": "independent", "steps_per_s": rate, "speedup": rate / one}
+    )
+    batch = np.repeat(_PRESS[None], num_envs, axis=0)
     vec = gym.make_vec(VECTOR_ID, num_envs=num_envs, vectorization_mode="async", **_VECTOR_KW)
-    rate = _steps_per_s(lambda: vec.step(batch), lambda: vec.reset(seed=0), num_envs, steps)
+    rate = _steps_per_s(lambda: vec.step(batch), lambda: vec.reset(seed=0, options=_VECTOR_OPTIONS), num_envs, steps)
     vec.close()
     rows.append({"task": "polish", "num_envs": num_envs, "mode": "async", "steps_per_s": rate, "speedup": rate / one})
     sb3 = SubprocVecEnv([_make_polish] * num_envs)
     sb3.seed(0)
+    sb3.set_options(_VECTOR_OPTIONS)
     rate = _steps_per_s(lambda: sb3.step(batch), sb3.reset, num_envs, steps)
     sb3.close()
     rows.append(

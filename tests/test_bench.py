@@ -38,7 +38,12 @@ def test_polish_rows_follow_the_contract(tmp_path):
 
 def test_vector_rows_compare_two_workers_with_one_env():
     rows = bench.bench_vector(num_envs=2, steps=5)
-    assert [(r["mode"], r["num_envs"]) for r in rows] == [("single", 1), ("async", 2), ("sb3_subproc", 2)]
+    assert [(r["mode"], r["num_envs"]) for r in rows] == [
+        ("single", 1),
+        ("independent", 2),
+        ("async", 2),
+        ("sb3_subproc", 2),
+    ]
     for r in rows:
         assert set(r) == VECTOR_KEYS and r["steps_per_s"] > 0
         assert r["speedup"] == pytest.approx(r["steps_per_s"] / rows[0]["steps_per_s"])
