@@ -135,17 +135,29 @@ def _fmt(value: Any) -> str:
 def format_table(experiment: Experiment, rows: Sequence[Row]) -> str:
     """Ours beside the paper's number for every row and metric (``-`` where the paper prints none)."""
     metrics = list(dict.fromkeys(m for r in rows for m in [*r.ours, *r.paper]))
-    width = max([len(r.label) for r in rows] + [5])
+    names = _row_names(rows)
+    width = max([len(n) for n in names] + [5])
     cols = [max(len(m), 15) for m in metrics]
     head = f"{'row':{width}s}  " + "  ".join(f"{m:>{c}s}" for m, c in zip(metrics, cols, strict=True))
     sub = f"{'':{width}s}  " + "  ".join(f"{'ours | paper':>{c}s}" for c in cols)
     lines = [f"{experiment.name}: {experiment.description} ({experiment.source}, seed {experiment.seed_paper})",
              head, sub]
-    for r in rows:
+    for r, name in zip(rows, names, strict=True):
         cells = [f"{_fmt(r.ours.get(m)) + ' | ' + _fmt(r.paper.get(m)):>{c}s}" for m, c in zip(metrics, cols,
                                                                                               strict=True)]
-        lines.append(f"{r.label:{width}s}  " + "  ".join(cells))
+        lines.append(f"{name:{width}s}  " + "  ".join(cells))
     return "\n".join(lines)
+
+
+def _row_names(rows: Sequence[Row]) -> list[str]:
+    """Each row's label, followed by the variant keywords that tell it from the other rows of the same label
+    (``C clearance_scale=1.0``), so a table run at several settings prints which row is which."""
+    names = []
+    for r in rows:
+        same = [o.variant for o in rows if o.label == r.label]
+        keys = [k for k in r.variant if len({repr(v.get(k)) for v in same}) > 1]
+        names.append(" ".join([r.label, *(f"{k}={r.variant[k]}" for k in keys)]))
+    return names
 
 
 def _settings_dir(task: str, robot: str, episodes: int, seed: int, env_kwargs: Mapping[str, Any],

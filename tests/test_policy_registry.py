@@ -66,3 +66,18 @@ def test_unknown_task_or_policy_is_a_clear_error():
         get_policy("no_such_task")
     with pytest.raises(KeyError, match="registered: .*lfd"):
         get_policy("polish", "no_such_policy")
+
+
+def test_table_names_rows_that_share_a_label_by_their_differing_variant():
+    """A table run at two settings (peg_table2 at clearance 4 and 1) prints which row is which."""
+    from policies.experiments import Experiment, Row, format_table
+
+    exp = Experiment("t", "peg_in_hole", "000", "Table 2", "two scales", lambda context: [])
+    rows = [
+        Row("C", {"fit": "peg1_hole1", "clearance_scale": 4.0}, 25, {"success_rate": 0.96}, {"success_rate": 0.88}),
+        Row("C", {"fit": "peg1_hole1", "clearance_scale": 1.0}, 25, {"success_rate": 1.0}, {"success_rate": 0.88}),
+        Row("D", {"fit": "peg1_hole1", "clearance_scale": 4.0}, 25, {"success_rate": 0.8}, {"success_rate": 0.4}),
+    ]
+    lines = format_table(exp, rows).splitlines()[3:]
+    assert [line.split("  ")[0].strip() for line in lines] == ["C clearance_scale=4.0", "C clearance_scale=1.0", "D"]
+    assert "0.96 | 0.88" in lines[0] and "1 | 0.88" in lines[1]
