@@ -120,7 +120,12 @@ class SurfaceTable:
         fy = min(max((y - self._y0) * self._inv, 0.0), self._last + 1.0)
         i, j = min(int(fx), self._last), min(int(fy), self._last)
         tx, ty = fx - i, fy - j
-        c = self._values[i : i + 2, j : j + 2]
-        val = (c[0, 0] * (1 - ty) + c[0, 1] * ty) * (1 - tx) + (c[1, 0] * (1 - ty) + c[1, 1] * ty) * tx
-        normal = val[:3]
-        return normal / np.sqrt(normal @ normal), float(val[3])
+        # The four corners' (nx, ny, nz, kappa) as Python floats: one numpy call instead of ~15 on 4-vectors,
+        # and the same IEEE operations in the same order as the elementwise numpy form.
+        c00, c01, c10, c11 = self._values[i : i + 2, j : j + 2].reshape(4, 4).tolist()
+        val = [
+            (a * (1 - ty) + b * ty) * (1 - tx) + (c * (1 - ty) + d * ty) * tx
+            for a, b, c, d in zip(c00, c01, c10, c11, strict=True)
+        ]
+        normal = np.array(val[:3])
+        return normal / np.sqrt(normal @ normal), val[3]
