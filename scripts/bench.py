@@ -18,8 +18,8 @@ raw wall time is the cost of everything the env adds (targets: <= 1.15 at 20 Hz,
 into the workpiece, stepped as one env, as ``gym.make_vec(..., vectorization_mode="async")`` and as SB3's
 ``SubprocVecEnv`` with ``--num-envs`` workers, all on the same path; speedup = vector steps/s (all envs) / one
 env's steps/s. The "independent" row runs ``--num-envs`` processes that each step their own env with no
-communication: what the machine allows any vector env (on the 2-core machine 1.7-1.8x, not 2: each core slows
-when both are busy).
+communication: the machine's ceiling for any vector env (1.9-2.2x on the 2-core machine, interleaved runs; the
+async and ``SubprocVecEnv`` rows lose the difference to their pipes and the main process's share of each step).
 """
 
 from __future__ import annotations
