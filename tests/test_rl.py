@@ -170,6 +170,19 @@ def test_behaviour_cloning_fits_the_demo_actions(button_demos):
     assert np.allclose(model.actor.log_std.bias.detach().numpy(), -2.0)
 
 
+def test_model_selection_prefers_success_then_the_lower_metric_and_nan_is_worst():
+    from policies.rl.training import selection_score
+
+    peg = rl_task("peg_in_hole")
+
+    def score(success: float, time_s: float) -> tuple[float, float]:
+        return selection_score(peg, {"success_rate": success, "completion_time_s": time_s})
+
+    assert score(0.6, 20.0) > score(0.4, 10.0)  # success first
+    assert score(0.6, 12.0) > score(0.6, 15.0)  # then the faster
+    assert score(0.0, 30.0) > score(0.0, float("nan"))  # no successes: no completion time, the worst
+
+
 def test_bc_warm_start_trains_from_replayed_demos(button_demos):
     """A short bc run: the demos replay successfully in the agent's env, the curve has a point at 0 and every
     ``eval_every`` steps, and the JSON object has train.py's keys (the residual's start is checked against the LfD
@@ -181,7 +194,12 @@ def test_bc_warm_start_trains_from_replayed_demos(button_demos):
                       settings=settings, quiet=True).to_json()
     assert {"task", "method", "seed", "steps", "agent_hz", "wall_s", "curve", "final"} <= set(out)
     assert [r["env_steps"] for r in out["curve"]] == [0, 30, 60]
-    assert set(out["curve"][0]) == {"env_steps", "success_rate", "force_rmse_n", "train_success_rate"}
+    assert set(out["curve"][0]) == {"env_steps", "success_rate", "force_rmse_n", "train_success_rate",
+                                    "validation_success_rate", "validation_force_rmse_n"}
+    # final: the test-episode evaluation of the validation-best model; final_last: the last model's
+    picked = next(r for r in out["curve"] if r["env_steps"] == out["details"]["selected_env_steps"])
+    assert out["final"] == {"success_rate": picked["success_rate"], "force_rmse_n": picked["force_rmse_n"]}
+    assert out["details"]["final_last"]["success_rate"] == out["curve"][-1]["success_rate"]
     assert out["details"]["demo_replay_success_rate"] == 1.0
     assert out["details"]["bc_loss_first_last"][1] < out["details"]["bc_loss_first_last"][0]
 

@@ -21,12 +21,21 @@ Methods (all stable-baselines3 SAC, same agent rate, network sizes, batch and ev
 
 The agent's env is the demos' env (robot and variant from the dataset), ``delta_pose`` at ``agent_hz`` (residual:
 ``impedance`` at the base's rate inside the wrapper). Evaluation: ``eval_episodes`` deterministic episodes on
-env seeds ``EVAL_SEED + i`` and the base policy's evaluation reset options (Polish's held-out paths), the same for
-every method and seed.
+env seeds ``EVAL_SEED + i`` and the base policy's evaluation reset options ``i`` (Polish's held-out paths), the same
+for every method and seed: the learning curve's ``success_rate`` and metrics.
+
+Model selection (SB3's ``EvalCallback`` keeps its best model the same way): every curve point also runs
+``eval_episodes`` validation episodes on other seeds, ``VALIDATION_SEED + i``, and reset options ``i +
+eval_episodes`` (other held-out Polish paths), and the run keeps the parameters with the best validation score
+(success rate, then the task's first metric, lower is better; a strict improvement replaces the kept model). The
+run's ``final`` is the curve point of the kept model, i.e. its evaluation on the evaluation episodes, which played
+no part in choosing it; ``details["final_last"]`` is the last model's. A residual run that never beats its base on
+the validation episodes therefore ends as the base.
 """
 
 from __future__ import annotations
 
+import copy
 import math
 import time
 from collections.abc import Callable
@@ -50,6 +59,8 @@ METHODS = ("scratch", "bc", "demo_replay", "residual")
 AGENT_CONTROL = "delta_pose"
 #: Evaluation episodes use env seeds EVAL_SEED + i (held out from training, which seeds from the run's seed).
 EVAL_SEED = 10_000
+#: Model-selection episodes use env seeds VALIDATION_SEED + i (disjoint from the evaluation and training seeds).
+VALIDATION_SEED = 20_000
 
 
 @dataclass(frozen=True)
@@ -97,27 +108,44 @@ def make_agent_env(rl: RLTask, dataset: Any, method: str, agent_hz: float = AGEN
     return ResidualWrapper(rl.make_env(dataset, "impedance", base.control_hz), base, agent_hz)
 
 
-def evaluate(policy: Any, env: gym.Env, rl: RLTask, episodes: int) -> dict[str, float]:
-    """``success_rate`` and the task's main metrics (mean over finite values) over the evaluation episodes."""
+def evaluate(policy: Any, env: gym.Env, rl: RLTask, episodes: int, validation: bool = False) -> dict[str, float]:
+    """``success_rate`` and the task's main metrics (mean over finite values) over the evaluation episodes, or over
+    the validation episodes (module docstring) with ``validation``."""
     spec = rl.spec
+    seed, first = (VALIDATION_SEED, episodes) if validation else (EVAL_SEED, 0)
     infos = []
     for i in range(episodes):
-        options = spec.reset_options(i) if spec.reset_options is not None else None
-        infos.append(rollout(env, policy, seed=EVAL_SEED + i, options=options).info)
+        options = spec.reset_options(first + i) if spec.reset_options is not None else None
+        infos.append(rollout(env, policy, seed=seed + i, options=options).info)
     ev = Evaluation.of(infos)
     return {"success_rate": ev.success_rate, **{k: ev.metrics.get(v, math.nan) for k, v in rl.metrics.items()}}
 
 
-def learning_curve_callback(evaluate_now: Callable[[], dict[str, float]], every: int, total: int, quiet: bool):
+def selection_score(rl: RLTask, validation: dict[str, float]) -> tuple[float, float]:
+    """The model-selection score of a validation result (larger is better): (success rate, minus the task's first
+    metric; a NaN metric, e.g. a completion time with no success, counts as the worst)."""
+    metric = validation[next(iter(rl.metrics))]
+    return validation["success_rate"], -metric if math.isfinite(metric) else -math.inf
+
+
+def learning_curve_callback(evaluate_now: Callable[[], dict[str, float]], every: int, total: int, quiet: bool,
+                            validate_now: Callable[[], tuple[dict[str, float], tuple[float, float]]] | None = None,
+                            snapshot: Callable[[], Any] | None = None):
     """An SB3 callback: a tqdm bar (ETA) over ``total`` steps; every ``every`` env steps a curve row
     ``{"env_steps", **evaluate_now(), "train_success_rate"}`` (the share of training episodes that ended in success
-    since the previous row; NaN if none ended)."""
+    since the previous row; NaN if none ended).
+
+    With ``validate_now() -> (validation metrics, score)`` and ``snapshot() -> the model's parameters``, each row
+    also holds the validation metrics (keys prefixed ``validation_``), and the callback keeps ``best`` = (score,
+    row index, snapshot) of the strictly best score so far.
+    """
     from stable_baselines3.common.callbacks import BaseCallback
 
     class LearningCurve(BaseCallback):
         def __init__(self) -> None:
             super().__init__()
             self.rows: list[dict[str, float]] = []
+            self.best: tuple[tuple[float, float], int, Any] | None = None
             self._ended: list[bool] = []
             self.bar = progress(range(total), desc="train", quiet=quiet)
 
@@ -133,8 +161,14 @@ def learning_curve_callback(evaluate_now: Callable[[], dict[str, float]], every:
         def add_row(self, steps: int) -> None:
             train = float(np.mean(self._ended)) if self._ended else math.nan
             self._ended = []
-            self.rows.append({"env_steps": int(steps), **evaluate_now(), "train_success_rate": train})
-            self.bar.set_postfix(success=f"{self.rows[-1]['success_rate']:.2f}")
+            row = {"env_steps": int(steps), **evaluate_now(), "train_success_rate": train}
+            if validate_now is not None:
+                validation, score = validate_now()
+                row.update({f"validation_{k}": v for k, v in validation.items()})
+                if self.best is None or score > self.best[0]:
+                    self.best = (score, len(self.rows), snapshot())
+            self.rows.append(row)
+            self.bar.set_postfix(success=f"{row['success_rate']:.2f}")
 
         def _on_training_end(self) -> None:
             self.bar.close()
@@ -249,7 +283,7 @@ def train_agent(rl: RLTask, method: str, dataset: Any, steps: int, seed: int = 0
         eval_episodes: deterministic evaluation episodes per row.
         agent_hz: the agent's rate (Hz).
         base: the residual's LfD policy (fitted from ``dataset`` with its registered fit when ``None``).
-        checkpoint: where to save the SB3 model (``.zip``), or ``None``.
+        checkpoint: where to save the SB3 model (``.zip``; the kept, validation-best parameters), or ``None``.
         settings: SAC settings (default :class:`SACSettings`).
     """
     if method not in METHODS:
@@ -271,14 +305,25 @@ def train_agent(rl: RLTask, method: str, dataset: Any, steps: int, seed: int = 0
     model, notes = make_model(method, env, demos, steps, seed, settings)
     details.update(notes)
     evaluate_now = lambda: evaluate(Greedy(model), eval_env, rl, eval_episodes)  # noqa: E731
-    curve = learning_curve_callback(evaluate_now, eval_every, steps, quiet)
-    curve.rows.append({"env_steps": 0, **evaluate_now(), "train_success_rate": math.nan})
+
+    def validate_now() -> tuple[dict[str, float], tuple[float, float]]:
+        validation = evaluate(Greedy(model), eval_env, rl, eval_episodes, validation=True)
+        return validation, selection_score(rl, validation)
+
+    snapshot = lambda: copy.deepcopy(model.policy.state_dict())  # noqa: E731
+    curve = learning_curve_callback(evaluate_now, eval_every, steps, quiet, validate_now, snapshot)
+    curve.add_row(0)
     callbacks = [curve] + ([thaw_actor_callback(settings.residual_burn_in)] if method == "residual" else [])
     model.learn(total_timesteps=steps, callback=callbacks)
+    _, best_row, best_params = curve.best
+    model.policy.load_state_dict(best_params)
     if checkpoint is not None:
         checkpoint.parent.mkdir(parents=True, exist_ok=True)
         model.save(checkpoint)
         details["model"] = str(checkpoint.with_suffix(".zip"))
-    final = {k: v for k, v in curve.rows[-1].items() if k not in ("env_steps", "train_success_rate")}
+    test_keys = ["success_rate", *rl.metrics]
+    final = {k: curve.rows[best_row][k] for k in test_keys}
+    details["selected_env_steps"] = curve.rows[best_row]["env_steps"]
+    details["final_last"] = {k: curve.rows[-1][k] for k in test_keys}
     details["settings"] = asdict(settings)
     return TrainResult(rl.task, method, seed, steps, agent_hz, time.perf_counter() - t0, curve.rows, final, details)
