@@ -15,17 +15,20 @@ raw wall time is the cost of everything the env adds (targets: <= 1.15 at 20 Hz,
 <= 2.5 for Glue's 500 Hz). Figures are for one core; on a shared machine quote them with the load (``uptime``).
 
 ``--all`` also times vector envs ("vector" rows): Polish at 20 Hz in delta-pose mode, each env pressing its pad
-into the workpiece, stepped as one env, as ``gym.make_vec(..., vectorization_mode="async")`` and as SB3's
-``SubprocVecEnv`` with ``--num-envs`` workers, all on the same path; speedup = vector steps/s (all envs) / one
-env's steps/s. The "independent" row runs ``--num-envs`` processes that each step their own env with no
-communication: the machine's ceiling for any vector env (1.9-2.2x on the 2-core machine, interleaved runs; the
-async and ``SubprocVecEnv`` rows lose the difference to their pipes and the main process's share of each step).
+into the workpiece, stepped as one env, as Gymnasium's ``AsyncVectorEnv`` (what ``gym.make_vec(...,
+vectorization_mode="async")`` builds) and as SB3's ``SubprocVecEnv`` with ``--num-envs`` workers, each also with
+its workers pinned to one CPU each (``*_pinned``, :func:`force_envs.vector.env_fns`), all on the same path; speedup
+= vector steps/s (all envs) / one env's steps/s. The "independent" row runs ``--num-envs`` processes that each step
+their own env with no communication: the machine's ceiling for any vector env (1.9-2.2x on the 2-core machine when
+the host is quiet; the vector rows lose the difference to their pipes and the main process's share of each step).
 """
 
 from __future__ import annotations
 
 import argparse
 import time
+from collections.abc import Callable
+from typing import Any
 
 import gymnasium as gym
 import mujoco
@@ -218,7 +221,7 @@ def bench_task(task: str, steps: int, episodes: int) -> list[dict]:
 
 
 def _make_polish() -> gym.Env:
-    """One vector-bench env (module level so subprocess workers can build it)."""
+    """One vector-bench env."""
     return gym.make(VECTOR_ID, **_VECTOR_KW)
 
 
@@ -246,35 +249,42 @@ def _one_env_rate(steps: int) -> float:
     return rate
 
 
+def _vector_rate(vec: Any, reset: Callable[[Any], Any], num_envs: int, steps: int) -> float:
+    """:func:`_steps_per_s` of a vector env (Gymnasium's or SB3's) pressing every env, then closed."""
+    batch = np.repeat(_PRESS[None], num_envs, axis=0)
+    try:
+        return _steps_per_s(lambda: vec.step(batch), lambda: reset(vec), num_envs, steps)
+    finally:
+        vec.close()
+
+
 def bench_vector(num_envs: int, steps: int) -> list[dict]:
     """Vector rows: one env, ``num_envs`` independent processes each stepping its own env (no communication: the
-    machine's ceiling for any vector env), Gymnasium's async vector env and SB3's ``SubprocVecEnv``, each env
-    pressing into the Polish workpiece along the same path at 20 Hz (delta pose); speedup relative to one env."""
+    machine's ceiling for any vector env), Gymnasium's async vector env and SB3's ``SubprocVecEnv``, each also with
+    its workers pinned to one CPU each (:mod:`force_envs.vector`), every env pressing into the Polish workpiece along
+    the same path at 20 Hz (delta pose); speedup relative to one env."""
     import multiprocessing
 
     from stable_baselines3.common.vec_env import SubprocVecEnv
 
+    from force_envs.vector import env_fns
+
     one = _one_env_rate(steps)
     rows = [{"task": "polish", "num_envs": 1, "mode": "single", "steps_per_s": one, "speedup": 1.0}]
     with multiprocessing.get_context("spawn").Pool(num_envs) as pool:
-        rate = sum(pool.map(_one_env_rate, [steps] * num_envs))
-    rows.append(
-        {"task": "polish", "num_envs": num_envs, "mode": "independent", "steps_per_s": rate, "speedup": rate / one}
-    )
-    batch = np.repeat(_PRESS[None], num_envs, axis=0)
-    vec = gym.make_vec(VECTOR_ID, num_envs=num_envs, vectorization_mode="async", **_VECTOR_KW)
-    rate = _steps_per_s(lambda: vec.step(batch), lambda: vec.reset(seed=0, options=_VECTOR_OPTIONS), num_envs, steps)
-    vec.close()
-    rows.append({"task": "polish", "num_envs": num_envs, "mode": "async", "steps_per_s": rate, "speedup": rate / one})
-    sb3 = SubprocVecEnv([_make_polish] * num_envs)
-    sb3.seed(0)
-    sb3.set_options(_VECTOR_OPTIONS)
-    rate = _steps_per_s(lambda: sb3.step(batch), sb3.reset, num_envs, steps)
-    sb3.close()
-    rows.append(
-        {"task": "polish", "num_envs": num_envs, "mode": "sb3_subproc", "steps_per_s": rate, "speedup": rate / one}
-    )
-    return rows
+        rates = {"independent": sum(pool.map(_one_env_rate, [steps] * num_envs))}
+    for pin in (False, True):
+        suffix = "_pinned" if pin else ""
+        fns = env_fns(VECTOR_ID, num_envs, pin_cpus=pin, **_VECTOR_KW)
+        reset = lambda vec: vec.reset(seed=0, options=_VECTOR_OPTIONS)  # noqa: E731
+        rates["async" + suffix] = _vector_rate(gym.vector.AsyncVectorEnv(fns), reset, num_envs, steps)
+        sb3 = SubprocVecEnv(fns)
+        sb3.seed(0)
+        sb3.set_options(_VECTOR_OPTIONS)
+        rates["sb3_subproc" + suffix] = _vector_rate(sb3, lambda vec: vec.reset(), num_envs, steps)
+    modes = ("independent", "async", "sb3_subproc", "async_pinned", "sb3_subproc_pinned")
+    row = lambda mode: {"task": "polish", "num_envs": num_envs, "mode": mode}  # noqa: E731
+    return rows + [{**row(m), "steps_per_s": rates[m], "speedup": rates[m] / one} for m in modes]
 
 
 def print_table(rows: list[dict], vector: list[dict]) -> None:

@@ -43,6 +43,8 @@ def test_vector_rows_compare_two_workers_with_one_env():
         ("independent", 2),
         ("async", 2),
         ("sb3_subproc", 2),
+        ("async_pinned", 2),
+        ("sb3_subproc_pinned", 2),
     ]
     for r in rows:
         assert set(r) == VECTOR_KEYS and r["steps_per_s"] > 0
