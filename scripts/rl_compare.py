@@ -10,9 +10,10 @@ Records the task's teacher demos into ``--data`` if they are not there (``--demo
 number), fits the task's LfD policy once (the residual's base), and trains each (method, seed) in its own worker
 process with one torch / BLAS thread (``--workers``, default 2: one per core); each run's checkpoint and JSON object
 land in ``--out`` as it finishes (an earlier comparison's are kept unless ``--overwrite``). Prints per method the
-success at 0 / 10k / 20k / 30k env steps, the task's main metrics at the end, the env steps to 80 % of the teacher's
-success and the wall time; writes rl_compare.py's JSON contract (docs/design.md "Result files") and the curves
-(``rl_<task>.png`` in ``--plots``).
+success at 0 / 10k / 20k / 30k env steps (the learning curve), the success and main metrics of the kept model (each
+run keeps its validation-best model, ``policies.rl.training``) and the env steps it was kept at, the env steps to 80 %
+of the teacher's success and the wall time; writes rl_compare.py's JSON contract (docs/design.md "Result files")
+and the curves (``rl_<task>.png`` in ``--plots``).
 """
 
 from __future__ import annotations

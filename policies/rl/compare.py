@@ -130,8 +130,10 @@ def _at(curve: Sequence[dict[str, Any]], steps: int, key: str) -> float:
 
 
 def summary_rows(result: dict[str, Any], at_steps: Sequence[int]) -> list[dict[str, Any]]:
-    """Per method (mean over seeds): success at each of ``at_steps``, the main metrics at the end, the median env
-    steps to 80 % of the teacher's success (``inf``: not within the budget) and the mean wall time (s)."""
+    """Per method (mean over seeds): success at each of ``at_steps`` (the learning curve), the success and main
+    metrics of the kept model (``final``: the validation-best, see :mod:`policies.rl.training`) and the median env
+    steps at which it was kept, the median env steps to 80 % of the teacher's success (``inf``: not within the
+    budget) and the mean wall time (s)."""
     level = 0.8 * result["teacher"]["success_rate"]
     methods = list(dict.fromkeys(r["method"] for r in result["runs"]))
     rows = []
@@ -141,8 +143,9 @@ def summary_rows(result: dict[str, Any], at_steps: Sequence[int]) -> list[dict[s
         row: dict[str, Any] = {"method": method, "seeds": len(runs)}
         for s in at_steps:
             row[f"success_at_{s}"] = float(np.nanmean([_at(r["curve"], s, "success_rate") for r in runs]))
-        for k in metrics:
-            row[k] = float(np.nanmean([np.nan if r["final"][k] is None else r["final"][k] for r in runs]))
+        for k in ["success_rate", *metrics]:
+            row[f"kept_{k}"] = float(np.nanmean([np.nan if r["final"][k] is None else r["final"][k] for r in runs]))
+        row["kept_at_steps"] = float(np.median([r["details"].get("selected_env_steps", r["steps"]) for r in runs]))
         row["steps_to_80pct_teacher"] = float(np.median([steps_to_reach(r["curve"], level) for r in runs]))
         row["wall_s"] = float(np.mean([r["wall_s"] for r in runs]))
         rows.append(row)
