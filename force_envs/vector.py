@@ -5,10 +5,12 @@
 
 Why pin: on the 2-core machine the scheduler moves the two workers and the main process between the cores; in a
 worker the same 20 Hz Polish step took 2.4-2.9 ms of CPU where one env in a busy loop took 1.6-1.9 ms. With worker
-``i`` pinned to CPU ``i mod n`` (``n`` the CPUs this process may use) the async vector env ran 1.06-1.24x one env's
-steps/s where unpinned it ran 0.77-0.86x, and SB3's ``SubprocVecEnv`` 0.98-1.14x against 0.68-0.80x (medians of 4
-interleaved repetitions, two sessions; ``force-envs bench --all`` has the rows). Leave it off where the workers
-outnumber the CPUs or other jobs share them: a pinned worker cannot move to an idle core.
+``i`` pinned to CPU ``i mod n`` (``n`` the CPUs this process may use) the async vector env ran 1.06-1.30x one env's
+steps/s where unpinned it ran 0.77-1.07x, and SB3's ``SubprocVecEnv`` 0.98-1.25x against 0.68-1.01x (medians of 3-4
+interleaved repetitions, four sessions; a single sequential pass once showed no gain, 0.82x pinned against 0.86x:
+the host's speed drifts by up to 2x within a minute). ``force-envs bench --all`` has the rows. The 1.8x of two
+independent processes is not reached either way: each step still waits on the pipes and the main process. Leave it
+off where the workers outnumber the CPUs or other jobs share them: a pinned worker cannot move to an idle core.
 """
 
 from __future__ import annotations

@@ -17,8 +17,9 @@ raw wall time is the cost of everything the env adds (targets: <= 1.15 at 20 Hz,
 ``--all`` also times vector envs ("vector" rows): Polish at 20 Hz in delta-pose mode, each env pressing its pad
 into the workpiece, stepped as one env, as Gymnasium's ``AsyncVectorEnv`` (what ``gym.make_vec(...,
 vectorization_mode="async")`` builds) and as SB3's ``SubprocVecEnv`` with ``--num-envs`` workers, each also with
-its workers pinned to one CPU each (``*_pinned``, :func:`force_envs.vector.env_fns`), all on the same path; speedup
-= vector steps/s (all envs) / one env's steps/s. The "independent" row runs ``--num-envs`` processes that each step
+its workers pinned to one CPU each (``*_pinned``, :func:`force_envs.vector.env_fns`), all on the same path, each
+mode ``--vector-repeats`` times with the modes interleaved; rows give medians, speedup = vector steps/s (all envs)
+/ one env's steps/s. The "independent" row runs ``--num-envs`` processes that each step
 their own env with no communication: the machine's ceiling for any vector env (1.9-2.2x on the 2-core machine when
 the host is quiet; the vector rows lose the difference to their pipes and the main process's share of each step).
 """
@@ -258,33 +259,47 @@ def _vector_rate(vec: Any, reset: Callable[[Any], Any], num_envs: int, steps: in
         vec.close()
 
 
-def bench_vector(num_envs: int, steps: int) -> list[dict]:
-    """Vector rows: one env, ``num_envs`` independent processes each stepping its own env (no communication: the
-    machine's ceiling for any vector env), Gymnasium's async vector env and SB3's ``SubprocVecEnv``, each also with
-    its workers pinned to one CPU each (:mod:`force_envs.vector`), every env pressing into the Polish workpiece along
-    the same path at 20 Hz (delta pose); speedup relative to one env."""
+#: Vector-bench modes after "single", in the order of their rows.
+VECTOR_MODES = ("independent", "async", "sb3_subproc", "async_pinned", "sb3_subproc_pinned")
+
+
+def _vector_mode_rate(mode: str, num_envs: int, steps: int) -> float:
+    """Steps/s (all envs) of one vector-bench ``mode`` (:data:`VECTOR_MODES` or ``"single"``)."""
     import multiprocessing
 
     from stable_baselines3.common.vec_env import SubprocVecEnv
 
     from force_envs.vector import env_fns
 
-    one = _one_env_rate(steps)
-    rows = [{"task": "polish", "num_envs": 1, "mode": "single", "steps_per_s": one, "speedup": 1.0}]
-    with multiprocessing.get_context("spawn").Pool(num_envs) as pool:
-        rates = {"independent": sum(pool.map(_one_env_rate, [steps] * num_envs))}
-    for pin in (False, True):
-        suffix = "_pinned" if pin else ""
-        fns = env_fns(VECTOR_ID, num_envs, pin_cpus=pin, **_VECTOR_KW)
+    if mode == "single":
+        return _one_env_rate(steps)
+    if mode == "independent":
+        with multiprocessing.get_context("spawn").Pool(num_envs) as pool:
+            return sum(pool.map(_one_env_rate, [steps] * num_envs))
+    fns = env_fns(VECTOR_ID, num_envs, pin_cpus=mode.endswith("_pinned"), **_VECTOR_KW)
+    if mode.startswith("async"):
         reset = lambda vec: vec.reset(seed=0, options=_VECTOR_OPTIONS)  # noqa: E731
-        rates["async" + suffix] = _vector_rate(gym.vector.AsyncVectorEnv(fns), reset, num_envs, steps)
-        sb3 = SubprocVecEnv(fns)
-        sb3.seed(0)
-        sb3.set_options(_VECTOR_OPTIONS)
-        rates["sb3_subproc" + suffix] = _vector_rate(sb3, lambda vec: vec.reset(), num_envs, steps)
-    modes = ("independent", "async", "sb3_subproc", "async_pinned", "sb3_subproc_pinned")
-    row = lambda mode: {"task": "polish", "num_envs": num_envs, "mode": mode}  # noqa: E731
-    return rows + [{**row(m), "steps_per_s": rates[m], "speedup": rates[m] / one} for m in modes]
+        return _vector_rate(gym.vector.AsyncVectorEnv(fns), reset, num_envs, steps)
+    sb3 = SubprocVecEnv(fns)
+    sb3.seed(0)
+    sb3.set_options(_VECTOR_OPTIONS)
+    return _vector_rate(sb3, lambda vec: vec.reset(), num_envs, steps)
+
+
+def bench_vector(num_envs: int, steps: int, repeats: int = 3) -> list[dict]:
+    """Vector rows: one env, ``num_envs`` independent processes each stepping its own env (no communication: the
+    machine's ceiling for any vector env), Gymnasium's async vector env and SB3's ``SubprocVecEnv``, each also with
+    its workers pinned to one CPU each (:mod:`force_envs.vector`), every env pressing into the Polish workpiece along
+    the same path at 20 Hz (delta pose). Each mode runs ``repeats`` times, the modes interleaved (the 2-core host's
+    speed drifts by up to 2x within a minute); rows give the median steps/s and its ratio to one env's median."""
+    modes = ("single", *VECTOR_MODES)
+    rates: dict[str, list[float]] = {m: [] for m in modes}
+    for _ in range(repeats):
+        for m in modes:
+            rates[m].append(_vector_mode_rate(m, num_envs, steps))
+    median = {m: float(np.median(r)) for m, r in rates.items()}
+    row = lambda m: {"task": "polish", "num_envs": 1 if m == "single" else num_envs, "mode": m}  # noqa: E731
+    return [{**row(m), "steps_per_s": median[m], "speedup": median[m] / median["single"]} for m in modes]
 
 
 def print_table(rows: list[dict], vector: list[dict]) -> None:
@@ -324,6 +339,7 @@ def main(argv: list[str] | None = None) -> dict:
     parser.add_argument("--episodes", type=int, default=2, help="other tasks: teacher demonstrations per robot")
     parser.add_argument("--num-envs", type=int, default=2, help="--all: envs per vector env")
     parser.add_argument("--vector-steps", type=int, default=300, help="--all: vector steps timed per mode")
+    parser.add_argument("--vector-repeats", type=int, default=3, help="--all: interleaved repetitions per mode")
     parser.add_argument("--json", default=None, help="write the figures (DESIGN.md 'Result files' contract) here")
     args = parser.parse_args(argv)
     if args.section == "lfd":
@@ -337,9 +353,11 @@ def main(argv: list[str] | None = None) -> dict:
         return timings
     if args.num_envs < 2:
         raise SystemExit(f"--num-envs must be >= 2, got {args.num_envs}")
+    if args.vector_repeats < 1:
+        raise SystemExit(f"--vector-repeats must be >= 1, got {args.vector_repeats}")
     tasks = ALL_TASKS if args.all else (args.task,)
     rows = [row for task in tasks for row in bench_task(task, args.steps, args.episodes)]
-    vector = bench_vector(args.num_envs, args.vector_steps) if args.all else []
+    vector = bench_vector(args.num_envs, args.vector_steps, args.vector_repeats) if args.all else []
     print_table(rows, vector)
     figures = {"rows": rows, "vector": vector}
     write_json(args.json, figures)

@@ -37,7 +37,7 @@ def test_polish_rows_follow_the_contract(tmp_path):
 
 
 def test_vector_rows_compare_two_workers_with_one_env():
-    rows = bench.bench_vector(num_envs=2, steps=5)
+    rows = bench.bench_vector(num_envs=2, steps=5, repeats=1)
     assert [(r["mode"], r["num_envs"]) for r in rows] == [
         ("single", 1),
         ("independent", 2),
@@ -51,6 +51,7 @@ def test_vector_rows_compare_two_workers_with_one_env():
         assert r["speedup"] == pytest.approx(r["steps_per_s"] / rows[0]["steps_per_s"])
 
 
-def test_too_few_vector_envs_are_refused():
-    with pytest.raises(SystemExit, match="num-envs"):
-        bench.main(["--all", "--num-envs", "1"])
+@pytest.mark.parametrize(("flag", "value"), [("--num-envs", "1"), ("--vector-repeats", "0")])
+def test_too_few_vector_envs_or_repeats_are_refused(flag, value):
+    with pytest.raises(SystemExit, match=flag.lstrip("-")):
+        bench.main(["--all", flag, value])
