@@ -19,9 +19,9 @@ into the workpiece, stepped as one env, as Gymnasium's ``AsyncVectorEnv`` (what 
 vectorization_mode="async")`` builds) and as SB3's ``SubprocVecEnv`` with ``--num-envs`` workers, each also with
 its workers pinned to one CPU each (``*_pinned``, :func:`force_envs.vector.env_fns`), all on the same path, each
 mode ``--vector-repeats`` times with the modes interleaved; rows give medians, speedup = vector steps/s (all envs)
-/ one env's steps/s. The "independent" row runs ``--num-envs`` processes that each step
-their own env with no communication: the machine's ceiling for any vector env (1.9-2.2x on the 2-core machine when
-the host is quiet; the vector rows lose the difference to their pipes and the main process's share of each step).
+/ one env's steps/s. The "independent" row runs ``--num-envs`` processes that each step their own env with no
+communication: the machine's ceiling for any vector env (1.8-2.4x on the 2-core machine; the vector rows lose the
+difference to their pipes and the main process's share of each step).
 """
 
 from __future__ import annotations

@@ -128,16 +128,14 @@ def selection_score(rl: RLTask, validation: dict[str, float]) -> tuple[float, fl
     return validation["success_rate"], -metric if math.isfinite(metric) else -math.inf
 
 
-def learning_curve_callback(evaluate_now: Callable[[], dict[str, float]], every: int, total: int, quiet: bool,
-                            validate_now: Callable[[], tuple[dict[str, float], tuple[float, float]]] | None = None,
-                            snapshot: Callable[[], Any] | None = None):
-    """An SB3 callback: a tqdm bar (ETA) over ``total`` steps; every ``every`` env steps a curve row
-    ``{"env_steps", **evaluate_now(), "train_success_rate"}`` (the share of training episodes that ended in success
-    since the previous row; NaN if none ended).
-
-    With ``validate_now() -> (validation metrics, score)`` and ``snapshot() -> the model's parameters``, each row
-    also holds the validation metrics (keys prefixed ``validation_``), and the callback keeps ``best`` = (score,
-    row index, snapshot) of the strictly best score so far.
+def learning_curve_callback(evaluate_now: Callable[[], dict[str, float]],
+                            validate_now: Callable[[], tuple[dict[str, float], tuple[float, float]]],
+                            snapshot: Callable[[], Any], every: int, total: int, quiet: bool):
+    """An SB3 callback: a tqdm bar (ETA) over ``total`` steps; every ``every`` env steps (and by ``add_row(0)``
+    before training) a curve row ``{"env_steps", **evaluate_now(), "train_success_rate", "validation_<key>"...}``:
+    the share of training episodes that ended in success since the previous row (NaN if none ended) and the
+    validation metrics of ``validate_now() -> (metrics, score)``. ``best`` holds (score, row index, ``snapshot()``,
+    the model's parameters) of the strictly best score so far.
     """
     from stable_baselines3.common.callbacks import BaseCallback
 
@@ -162,11 +160,10 @@ def learning_curve_callback(evaluate_now: Callable[[], dict[str, float]], every:
             train = float(np.mean(self._ended)) if self._ended else math.nan
             self._ended = []
             row = {"env_steps": int(steps), **evaluate_now(), "train_success_rate": train}
-            if validate_now is not None:
-                validation, score = validate_now()
-                row.update({f"validation_{k}": v for k, v in validation.items()})
-                if self.best is None or score > self.best[0]:
-                    self.best = (score, len(self.rows), snapshot())
+            validation, score = validate_now()
+            row.update({f"validation_{k}": v for k, v in validation.items()})
+            if self.best is None or score > self.best[0]:
+                self.best = (score, len(self.rows), snapshot())
             self.rows.append(row)
             self.bar.set_postfix(success=f"{row['success_rate']:.2f}")
 
@@ -311,7 +308,7 @@ def train_agent(rl: RLTask, method: str, dataset: Any, steps: int, seed: int = 0
         return validation, selection_score(rl, validation)
 
     snapshot = lambda: copy.deepcopy(model.policy.state_dict())  # noqa: E731
-    curve = learning_curve_callback(evaluate_now, eval_every, steps, quiet, validate_now, snapshot)
+    curve = learning_curve_callback(evaluate_now, validate_now, snapshot, eval_every, steps, quiet)
     curve.add_row(0)
     callbacks = [curve] + ([thaw_actor_callback(settings.residual_burn_in)] if method == "residual" else [])
     model.learn(total_timesteps=steps, callback=callbacks)
