@@ -1,6 +1,8 @@
 """Env factories for subprocess vector envs, optionally pinning each worker process to one CPU.
 
-    fns = force_envs.vector.env_fns("force_envs/Polish-v0", 2, pin_cpus=True, control="delta_pose")
+    from force_envs.vector import env_fns
+
+    fns = env_fns("force_envs/Polish-v0", 2, pin_cpus=True, control="delta_pose")
     envs = gymnasium.vector.AsyncVectorEnv(fns)        # or stable_baselines3's SubprocVecEnv(fns)
 
 Why pin: on the 2-core machine the scheduler moves the two workers and the main process between the cores; in a
