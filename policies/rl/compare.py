@@ -139,11 +139,10 @@ def summary_rows(result: dict[str, Any], at_steps: Sequence[int]) -> list[dict[s
     rows = []
     for method in methods:
         runs = [r for r in result["runs"] if r["method"] == method]
-        metrics = [k for k in runs[0]["final"] if k != "success_rate"]
         row: dict[str, Any] = {"method": method, "seeds": len(runs)}
         for s in at_steps:
             row[f"success_at_{s}"] = float(np.nanmean([_at(r["curve"], s, "success_rate") for r in runs]))
-        for k in ["success_rate", *metrics]:
+        for k in runs[0]["final"]:  # success_rate, then the task's metrics
             row[f"kept_{k}"] = float(np.nanmean([np.nan if r["final"][k] is None else r["final"][k] for r in runs]))
         row["kept_at_steps"] = float(np.median([r["details"].get("selected_env_steps", r["steps"]) for r in runs]))
         row["steps_to_80pct_teacher"] = float(np.median([steps_to_reach(r["curve"], level) for r in runs]))
