@@ -125,7 +125,12 @@ CAP_PROFILE = ContactProfile(
     conaffinity=RIGID_FIXTURE.conaffinity,
 )
 
-CAP_SOLMIX = 1000.0
+#: Contact priority of the cap: MuJoCo uses the higher-priority geom's solref, solimp, friction and condim
+#: outright, so the cap's stiff profile, not the soft pad profile of the pen tip, governs the tip-cap contact
+#: (averaged, a 25 N push sank the 5 mm tip 10 mm into the cap). The tip's friction (0.3) is below the cap's, so
+#: the contact's friction is the cap's 0.8 as MuJoCo's max rule gave before (MuJoCo 4.0's ``solmix`` weighting,
+#: removed in 4.1, did the same with weight 1000:1).
+CAP_PRIORITY = 1
 #: Hard stop of the button's travel (and its rest against the top of it): stiff joint-limit constraint.
 STOP_SOLREF = (0.004, 1.0)
 STOP_SOLIMP = (0.99, 0.999, 0.0005, 0.5, 2.0)
@@ -273,9 +278,7 @@ class ButtonTask(Task):
         )
         geom.mass = 0.005
         set_contact(geom, CAP_PROFILE)
-        # MuJoCo averages solref/solimp of the two geoms by solmix weight: let the cap's stiff profile win over the
-        # soft pad profile of the pen tip (averaged, a 25 N push sank the 5 mm tip 10 mm into the cap).
-        geom.solmix = CAP_SOLMIX
+        geom.priority = CAP_PRIORITY
         ring = panel.add_geom(
             name="button_bezel",
             type=mujoco.mjtGeom.mjGEOM_CYLINDER,
