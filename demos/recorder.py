@@ -32,6 +32,7 @@ import json
 import os
 import shutil
 import tempfile
+import warnings
 from collections.abc import Callable, Mapping
 from contextlib import contextmanager
 from pathlib import Path
@@ -40,6 +41,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
+from demos.provenance import physics_versions
 from force_envs import TASKS, ForceEnv
 from force_envs.control.action_modes import DeltaPose, VariableImpedance
 
@@ -208,6 +210,12 @@ def _copy_compressed(src, dst) -> None:
         copy.attrs.update(item.attrs)
 
 
+def recording_requirements() -> list[str]:
+    """Pip-style pins of the physics a dataset was recorded with (Minari's ``requirements``: its
+    ``recover_environment`` warns when the installed versions differ)."""
+    return [f"{name}=={ver}" for name, ver in physics_versions().items()]
+
+
 def write_dataset(
     env: gym.Env,
     run_episodes: Callable[[gym.Env], None],
@@ -238,7 +246,9 @@ def write_dataset(
         raise ValueError("no complete episode was recorded")
     tmp_root = Path(tempfile.mkdtemp(prefix=".recording-", dir=root))  # mode 0700; only its content is kept
     try:
-        with _datasets_root(tmp_root):
+        with _datasets_root(tmp_root), warnings.catch_warnings():
+            # We have no e-mail address to give; the code permalink and the requirements say where a dataset is from.
+            warnings.filterwarnings("ignore", message="`author_email` is set to None", category=UserWarning)
             recorded = minari.create_dataset_from_buffers(
                 dataset_id=dataset_id,
                 buffer=buffers,
@@ -250,6 +260,7 @@ def write_dataset(
                 description=description,
                 action_space=env.action_space,
                 observation_space=env.observation_space,
+                requirements=recording_requirements(),
             )
             _compress_storage(recorded.storage)
         final.parent.mkdir(parents=True, exist_ok=True)

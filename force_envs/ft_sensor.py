@@ -142,13 +142,17 @@ class FTSensor:
         |F_ext| <= |f| + m g, so the compensation is computed only when the raw force comes within the tool's
         weight of the limit.
         """
-        f = data.sensordata[self._force]
-        fx, fy, fz = f.tolist()
+        fx, fy, fz = data.sensordata[self._force].tolist()
         margin = limit - self._weight_norm
         if margin > 0 and fx * fx + fy * fy + fz * fz <= margin * margin:
             return False
-        ext = data.site_xmat[self._site].reshape(3, 3) @ f + self._weight  # = -F_ext
+        ext = self.true_force(data)
         return bool(ext @ ext > limit * limit)
+
+    def true_force(self, data: mujoco.MjData) -> np.ndarray:
+        """The true external force on the tool (3,), N, base frame: ``F_ext = -R f - m g`` from the noise-free,
+        unsaturated, unfiltered reading (inertial forces included, as in the compensated channel)."""
+        return -(data.site_xmat[self._site].reshape(3, 3) @ data.sensordata[self._force]) - self._weight
 
     def _compensate(self, data: mujoco.MjData) -> None:
         rot = data.site_xmat[self._site].reshape(3, 3)

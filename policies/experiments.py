@@ -22,6 +22,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from demos.provenance import recording_key
 from demos.recorder import load_dataset, write_dataset
 from demos.teachers import TEACHERS, record
 
@@ -162,7 +163,10 @@ def _row_names(rows: Sequence[Row]) -> list[str]:
 
 def _settings_dir(task: str, robot: str, episodes: int, seed: int, env_kwargs: Mapping[str, Any],
                   options: Mapping[str, Any]) -> str:
-    key = json.dumps({"env_kwargs": dict(env_kwargs), "options": dict(options)}, sort_keys=True, default=str)
+    """The cache folder of one recording: its settings and :func:`demos.provenance.recording_key` (the recording
+    code and physics versions), hashed."""
+    key = json.dumps({"env_kwargs": dict(env_kwargs), "options": dict(options), "recorded_by": recording_key()},
+                     sort_keys=True, default=str)
     return f"{task}-{robot}-{episodes}ep-seed{seed}-{hashlib.sha1(key.encode()).hexdigest()[:8]}"
 
 
@@ -179,7 +183,9 @@ def cached_dataset(
     """Load ``task``'s teacher dataset for these settings from ``data_root``, recording it first if it is not there.
 
     Each distinct (task, robot, episodes, seed, variant, teacher options) recording lives in its own folder under
-    ``data_root``, so a cached dataset is never mixed up with another setting's.
+    ``data_root``, so a cached dataset is never mixed up with another setting's; the folder name also hashes the
+    code and physics versions that recorded it (:func:`demos.provenance.recording_key`), so a dataset recorded by
+    an older teacher or another MuJoCo is never reused.
     """
     if task not in TEACHERS:
         raise ValueError(f"task must be one of {sorted(TEACHERS)}, got {task!r}")
