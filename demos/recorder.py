@@ -237,7 +237,7 @@ def write_dataset(
     if final.exists() and not overwrite:
         raise FileExistsError(
             f"dataset {dataset_id} already exists under {root}; pass overwrite=True "
-            "(scripts/record_demos.py --overwrite) to replace it, or record to another folder"
+            "(force-envs record --overwrite) to replace it, or record to another folder"
         )
     log = EpisodeLog(RobotLogWrapper(env))
     run_episodes(log)
@@ -286,7 +286,7 @@ def load_dataset(dataset_id: str, root: str | os.PathLike[str], expect: Mapping[
     root = Path(root).resolve()  # minari mis-joins relative dataset folders
     folder = root / dataset_id
     if not folder.is_dir():
-        raise FileNotFoundError(f"no dataset {dataset_id} under {root}; record it with scripts/record_demos.py")
+        raise FileNotFoundError(f"no dataset {dataset_id} under {root}; record it with force-envs record")
     with _datasets_root(root):
         try:
             ds = minari.load_dataset(dataset_id)

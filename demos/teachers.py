@@ -10,7 +10,7 @@ Each teacher module (``demos/<task>_teacher.py``) defines::
 ``i`` uses env seed ``seed + i`` unless the module documents otherwise), stepping ``recording_env`` (a wrapped
 ``Recording.env``) through each demonstration that goes into the dataset, and appends each one's success (the
 task's own ``is_success`` at its end) to ``Recording.successes``. ``env_kwargs`` are extra ``gym.make`` keywords
-(task variants). ``scripts/record_demos.py`` writes the recording to Minari; ``scripts/bench.py --task`` times it.
+(task variants). ``force-envs record`` writes the recording to Minari; ``force-envs bench --task`` times it.
 """
 
 from __future__ import annotations

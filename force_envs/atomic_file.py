@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
+import json
 import os
 import secrets
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
-from typing import IO
+from typing import IO, Any
+
+import numpy as np
 
 
 @contextmanager
@@ -34,3 +37,33 @@ def atomic_open(path: str | os.PathLike[str], mode: str = "wb") -> Iterator[IO]:
     except BaseException:
         tmp.unlink(missing_ok=True)
         raise
+
+
+def _plain(value: Any) -> Any:
+    """``value`` with numpy arrays and scalars as plain Python, non-finite floats as ``None``."""
+    if isinstance(value, dict):
+        return {str(k): _plain(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_plain(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return _plain(value.tolist())
+    if isinstance(value, np.generic):
+        value = value.item()
+    if isinstance(value, float) and not np.isfinite(value):
+        return None  # strict JSON has no NaN / inf
+    return value
+
+
+def write_json(path: str | None, figures: dict[str, Any]) -> None:
+    """Write ``figures`` to ``path`` atomically, with the user's umask (no-op when ``path`` is None); numpy values
+    become plain JSON and NaN / inf ``null`` (strict JSON has neither)."""
+    if not path:
+        return
+    with atomic_open(path, "w") as fh:
+        json.dump(_plain(figures), fh, indent=2)
+
+
+def write_text(path: str | Path, text: str) -> None:
+    """Write ``text`` to ``path`` atomically, with the user's umask."""
+    with atomic_open(path, "w") as fh:
+        fh.write(text)

@@ -1,7 +1,7 @@
 """Paper experiments end to end (record if the dataset is missing, fit, evaluate), printed beside the paper.
 
 An :class:`Experiment` is registered by its task package (``EXPERIMENTS`` in ``policies/tasks/<task>/``) and run by
-``scripts/reproduce.py NAME``. Its ``run(context) -> list[Row]`` does the work; :func:`result` shapes the rows into the
+``force-envs reproduce NAME``. Its ``run(context) -> list[Row]`` does the work; :func:`result` shapes the rows into the
 result-file contract (README, "Result files")::
 
     {"experiment", "seed_paper", "source", "quick", "wall_s", "plots": [...],

@@ -1,4 +1,4 @@
-"""``scripts/bench.py`` writes the DESIGN.md "Result files" bench contract (behaviour only: no timed asserts)."""
+"""``force-envs bench`` writes the DESIGN.md "Result files" bench contract (behaviour only: no timed asserts)."""
 
 from __future__ import annotations
 
@@ -6,7 +6,7 @@ import json
 
 import pytest
 
-from scripts import bench
+from force_envs.cli import bench
 
 ROW_KEYS = {
     "task",

@@ -14,8 +14,8 @@ import pytest
 import force_envs  # noqa: F401
 from demos import recorder
 from demos.recorder import load_dataset, recorded_keywords, write_dataset
+from force_envs.atomic_file import write_json
 from policies.models.serialization import load, register, save
-from scripts._common import write_json
 
 DATASET = "force_envs/polish/safety-v0"
 

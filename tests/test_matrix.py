@@ -6,7 +6,7 @@ import json
 
 import pytest
 
-from scripts import matrix
+from force_envs.cli import matrix
 
 ray = pytest.importorskip("ray", reason="the [scale] extra (CI installs it)")
 

@@ -205,11 +205,11 @@ def test_bc_warm_start_trains_from_replayed_demos(button_demos):
 
 
 def test_train_cli_writes_the_contract_and_refuses_to_overwrite(button_demos, data_root, tmp_path):
-    from scripts import train
+    from force_envs.cli import train
 
     root = next(p for p in data_root.iterdir() if p.name.startswith("button-"))
     out = tmp_path / "r.json"
-    argv = ["--task", "button", "--method", "scratch", "--demos", str(root), "--steps", "40", "--eval-every", "40",
+    argv = ["--task", "button", "--method", "scratch", "--data", str(root), "--steps", "40", "--eval-every", "40",
             "--eval-episodes", "1", "--quiet", "--json", str(out), "--out", str(tmp_path / "ckpt")]
     train.main(argv)
     data = json.loads(out.read_text())
@@ -220,7 +220,7 @@ def test_train_cli_writes_the_contract_and_refuses_to_overwrite(button_demos, da
 
 
 def test_rl_compare_runs_methods_beside_the_lfd_policy_and_the_teacher(button_demos, data_root, tmp_path):
-    from scripts import rl_compare
+    from force_envs.cli import rl_compare
 
     out = tmp_path / "c.json"
     argv = ["--task", "button", "--methods", "scratch", "residual", "--seeds", "1", "--steps", "30",

@@ -7,23 +7,24 @@ import json
 import numpy as np
 import pytest
 
-from scripts import bench, cli, evaluate, fit, record_demos, reproduce
+from force_envs import cli
+from force_envs.cli import bench, evaluate, fit, record, reproduce
 
 
 def test_record_demos_writes_a_dataset_and_refuses_to_overwrite_it(tmp_path):
     out = tmp_path / "figures.json"
-    args = ["--task", "door_lever_handle", "--robot", "floating", "--episodes", "2", "--out", str(tmp_path),
+    args = ["--task", "door_lever_handle", "--robot", "floating", "--demos", "2", "--data", str(tmp_path),
             "--quiet", "--json", str(out)]
-    figures = record_demos.main(args)
+    figures = record.main(args)
     assert figures["episodes"] == 2 and figures["teacher_success"] == 1.0  # the lever teacher: 100 % (README)
     assert figures["control_hz"] == pytest.approx(100.0)
     assert json.loads(out.read_text())["dataset_id"] == "force_envs/door_lever_handle/teacher-v0"
-    with pytest.raises(SystemExit, match="overwrite"):
-        record_demos.main(args)
+    with pytest.raises(FileExistsError, match="overwrite"):
+        record.main(args)
 
 
 def test_bench_rows_are_consistent():
-    rows = bench.main(["--task", "door_lever_handle", "--episodes", "1"])["rows"]
+    rows = bench.main(["--task", "door_lever_handle", "--demos", "1"])["rows"]
     assert [(r["robot"], r["workload"]) for r in rows] == [
         ("jaco", "teacher"),
         ("jaco", "replay"),

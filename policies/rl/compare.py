@@ -65,7 +65,7 @@ def _train(c: Comparison, method: str, seed: int, base_file: str) -> dict[str, A
     import torch
 
     import policies
-    from scripts._common import write_json
+    from force_envs.atomic_file import write_json
 
     torch.set_num_threads(1)
     base = policies.load(base_file) if method == "residual" else None

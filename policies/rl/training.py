@@ -1,5 +1,5 @@
 """One RL run: SAC from scratch or warm-started (BC, RLPD-style demo replay, residual on the LfD policy), with a
-learning curve of deterministic evaluations. ``scripts/train.py`` is its command line; ``scripts/rl_compare.py``
+learning curve of deterministic evaluations. ``force-envs train`` is its command line; ``force-envs rl-compare``
 runs methods x seeds of it.
 
 Methods (all stable-baselines3 SAC, same agent rate, network sizes, batch and evaluation episodes):

@@ -4,7 +4,7 @@ Each task package ``policies/tasks/<task>/`` (its module path is in :data:`TASK_
 
 * ``POLICIES``: a tuple of :class:`PolicySpec`, one per policy a user can fit and evaluate (several where the paper
   compares controllers: seed 000's peg-in-hole A/B/C/D, seed 003's button conditions 1-4);
-* ``EXPERIMENTS``: a tuple of :class:`policies.experiments.Experiment` (``scripts/reproduce.py`` runs them).
+* ``EXPERIMENTS``: a tuple of :class:`policies.experiments.Experiment` (``force-envs reproduce`` runs them).
 
 The registry imports a package on first use. A task key is a key of :data:`demos.teachers.TEACHERS`.
 """

@@ -1,4 +1,4 @@
-"""Timing of the LfD models on demonstration-sized synthetic data (used by ``scripts/bench.py --section lfd``).
+"""Timing of the LfD models on demonstration-sized synthetic data (used by ``force-envs bench --section lfd``).
 
 Per-step figures are the median over repeated single-tick calls (what a 125 Hz controller pays per tick); fit
 figures are one fit on demo-sized data: 5 demos x 1000 samples (HSMM: 10 demos x 1500 samples of a 19-D

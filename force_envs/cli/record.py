@@ -1,9 +1,9 @@
 """Record scripted-human teacher demonstrations to a Minari dataset.
 
-    force-envs record --task polish --paths 18 --episodes 5 --robot jaco --out datasets
-    force-envs record --task peg_in_hole --episodes 50 --seed 0 --env-kwargs '{"fit": "peg1_hole1"}'
+    force-envs record --task polish --paths 18 --demos 5 --robot jaco --data datasets
+    force-envs record --task peg_in_hole --demos 50 --seed 0 --env-kwargs '{"fit": "peg1_hole1"}'
 
-Tasks and datasets: :data:`demos.teachers.TEACHERS` (``--episodes`` defaults to the paper's number of demos;
+Tasks and datasets: :data:`demos.teachers.TEACHERS` (``--demos`` defaults to the paper's number of demos;
 for polish it is the number per path and ``--paths`` paths are spread evenly over 360 degrees). ``--env-kwargs`` is
 a JSON object of extra ``gym.make`` keywords (task variants). Prints teacher success and episode lengths.
 """
@@ -18,7 +18,8 @@ import numpy as np
 import force_envs  # noqa: F401
 from demos.recorder import write_dataset
 from demos.teachers import TEACHERS, record
-from scripts._common import EpisodeProgress, env_kwargs_argument, write_json
+from force_envs.atomic_file import write_json
+from force_envs.cli.common import EpisodeProgress, env_kwargs_argument
 
 DATASET_IDS = {task: info.dataset_id for task, info in TEACHERS.items()}
 
@@ -29,18 +30,19 @@ def main(argv: list[str] | None = None) -> dict:
     parser.add_argument("--task", choices=sorted(TEACHERS), default="polish", help="teacher task to record")
     parser.add_argument("--robot", choices=("jaco", "floating"), default="jaco", help="robot of the recording")
     parser.add_argument("--paths", type=int, default=None, help="polish only: demonstrated paths (seed 000: 36)")
-    parser.add_argument("--episodes", type=int, default=None, help="demonstrations (default: the paper's number)")
+    parser.add_argument("--demos", type=int, default=None,
+                        help="demonstrations (default: the paper's number; polish: per path)")
     parser.add_argument("--seed", type=int, default=0, help="env seed of the first demonstration")
     env_kwargs_argument(parser)
-    parser.add_argument("--out", default="datasets", help="datasets root folder (like MINARI_DATASETS_PATH)")
+    parser.add_argument("--data", default="datasets", help="datasets root folder (like MINARI_DATASETS_PATH)")
     parser.add_argument("--overwrite", action="store_true", help="replace an existing dataset of this task")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
     parser.add_argument("--json", default=None, help="write the printed figures to this JSON file")
     args = parser.parse_args(argv)
     info = TEACHERS[args.task]
-    episodes = info.paper_episodes if args.episodes is None else args.episodes
+    episodes = info.paper_episodes if args.demos is None else args.demos
     if episodes < 1:
-        parser.error("--episodes must be >= 1")
+        parser.error("--demos must be >= 1")
     options = {}
     if args.task == "polish":
         options["paths"] = 18 if args.paths is None else args.paths
@@ -48,19 +50,16 @@ def main(argv: list[str] | None = None) -> dict:
         parser.error("--paths applies to --task polish only")
 
     t0 = time.perf_counter()
-    try:
-        run, env, successes = record(args.task, args.robot, episodes, args.seed, args.env_kwargs, **options)
-        total = episodes * options.get("paths", 1)
-        ds = write_dataset(
-            env,
-            lambda recording_env: run(EpisodeProgress(recording_env, total, args.task, args.quiet)),
-            info.dataset_id,
-            args.out,
-            description=f"{info.description}; {episodes} demos, robot {args.robot}, seed {args.seed}, {options}",
-            overwrite=args.overwrite,
-        )
-    except (FileExistsError, TypeError, ValueError) as exc:
-        raise SystemExit(f"force-envs record: {exc}") from None
+    run, env, successes = record(args.task, args.robot, episodes, args.seed, args.env_kwargs, **options)
+    total = episodes * options.get("paths", 1)
+    ds = write_dataset(
+        env,
+        lambda recording_env: run(EpisodeProgress(recording_env, total, args.task, args.quiet)),
+        info.dataset_id,
+        args.data,
+        description=f"{info.description}; {episodes} demos, robot {args.robot}, seed {args.seed}, {options}",
+        overwrite=args.overwrite,
+    )
     lengths = [len(ep.rewards) for ep in ds.iterate_episodes()]
     rate = 1.0 / env.unwrapped.dt
     figures = {
@@ -68,7 +67,7 @@ def main(argv: list[str] | None = None) -> dict:
         "robot": args.robot,
         "env_kwargs": args.env_kwargs,
         "dataset_id": info.dataset_id,
-        "root": str(args.out),
+        "root": str(args.data),
         "episodes": ds.total_episodes,
         "steps": ds.total_steps,
         "control_hz": rate,
@@ -78,7 +77,7 @@ def main(argv: list[str] | None = None) -> dict:
         "episode_length_max": int(np.max(lengths)),
         "wall_s": time.perf_counter() - t0,
     }
-    print(f"recorded {figures['episodes']} demos ({figures['steps']} steps) to {args.out}/{info.dataset_id}")
+    print(f"recorded {figures['episodes']} demos ({figures['steps']} steps) to {args.data}/{info.dataset_id}")
     print(
         f"teacher success {100 * figures['teacher_success']:.1f} % ({sum(successes)}/{len(successes)})   "
         f"episode length {figures['episode_length_mean']:.0f} steps [{figures['episode_length_min']}, "
@@ -86,7 +85,3 @@ def main(argv: list[str] | None = None) -> dict:
     )
     write_json(args.json, figures)
     return figures
-
-
-if __name__ == "__main__":
-    main()

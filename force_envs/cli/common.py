@@ -1,31 +1,13 @@
-"""Shared command-line plumbing of the scripts: ``--task`` of a registered policy task, ``--json PATH`` output."""
+"""Shared command-line plumbing of the verbs: ``--task`` of a registered policy task, ``--json PATH`` output."""
 
 from __future__ import annotations
 
 import argparse
 import json
-from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
-import numpy as np
 from tqdm.auto import tqdm
-
-from force_envs.atomic_file import atomic_open
-
-
-def _plain(value: Any) -> Any:
-    if isinstance(value, dict):
-        return {str(k): _plain(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_plain(v) for v in value]
-    if isinstance(value, np.ndarray):
-        return _plain(value.tolist())
-    if isinstance(value, np.generic):
-        value = value.item()
-    if isinstance(value, float) and not np.isfinite(value):
-        return None  # strict JSON has no NaN / inf
-    return value
 
 
 def policy_task(value: str) -> str:
@@ -80,17 +62,3 @@ class EpisodeProgress(gym.Wrapper):
             if self.bar.n >= self.bar.total:
                 self.bar.close()
         return obs, reward, terminated, truncated, info
-
-
-def write_json(path: str | None, figures: dict[str, Any]) -> None:
-    """Write ``figures`` to ``path`` atomically, with the user's umask (no-op when ``path`` is None)."""
-    if not path:
-        return
-    with atomic_open(path, "w") as fh:
-        json.dump(_plain(figures), fh, indent=2)
-
-
-def write_text(path: str | Path, text: str) -> None:
-    """Write ``text`` to ``path`` atomically, with the user's umask."""
-    with atomic_open(path, "w") as fh:
-        fh.write(text)

@@ -1,12 +1,12 @@
 """Train an RL agent (stable-baselines3 SAC) on a task, from scratch or warm-started from the teacher's demos.
 
-    force-envs train --task button --method residual --demos D --steps 30000 --seed 0 --json r.json --out ckpt/r
-    force-envs train --task polish --method bc --demos D --steps 30000 --eval-every 5000
+    force-envs train --task button --method residual --data D --steps 30000 --seed 0 --json r.json --out ckpt/r
+    force-envs train --task polish --method bc --data D --steps 30000 --eval-every 5000
 
 Methods (``policies.rl.training``): ``scratch`` (stock SAC), ``bc`` (behaviour-cloned actor, demos kept in the
 replay buffer, critic burn-in), ``demo_replay`` (RLPD-style: symmetric demo sampling, LayerNorm critics) and
 ``residual`` (SAC adding a bounded correction to the task's LfD policy, fitted from the demos unless ``--base``
-names a fitted ``.npz``). The demos' dataset (``--demos``, a datasets root such as ``force-envs record --out``)
+names a fitted ``.npz``). The demos' dataset (under ``--data``, a datasets root written by ``force-envs record``)
 fixes the robot and the task variant for every method; the agent acts at ``--agent-hz`` (25 Hz, which divides every
 teacher's rate) in ``delta_pose`` mode, the demos resampled to it. Prints the learning curve (deterministic
 evaluations every ``--eval-every`` env steps on held-out seeds) and writes train.py's JSON contract (docs/design.md
@@ -20,10 +20,10 @@ from pathlib import Path
 
 from demos.recorder import load_dataset
 from demos.teachers import TEACHERS
+from force_envs.atomic_file import write_json
 from policies.rl.resample import AGENT_HZ
 from policies.rl.tasks import RL_TASKS, rl_task
 from policies.rl.training import METHODS, train_agent
-from scripts._common import write_json
 
 
 def format_curve(result: dict) -> str:
@@ -40,7 +40,7 @@ def main(argv: list[str] | None = None) -> dict:
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--task", choices=sorted(RL_TASKS), required=True, help="task (its teacher's key)")
     parser.add_argument("--method", choices=METHODS, required=True, help="scratch, or a warm start")
-    parser.add_argument("--demos", required=True,
+    parser.add_argument("--data", default="datasets",
                         help="datasets root holding the task's teacher demos (fixes the robot and variant)")
     parser.add_argument("--base", default=None, help="residual only: a fitted LfD policy (.npz); default: fit it")
     parser.add_argument("--steps", type=int, default=30000, help="env steps (agent steps) of training")
@@ -58,7 +58,7 @@ def main(argv: list[str] | None = None) -> dict:
         if path and path.exists() and not args.overwrite:
             raise SystemExit(f"{path} exists; pass --overwrite to replace it")
     rl = rl_task(args.task)
-    dataset = load_dataset(TEACHERS[rl.task].dataset_id, args.demos)
+    dataset = load_dataset(TEACHERS[rl.task].dataset_id, args.data)
     base = None
     if args.base:
         if args.method != "residual":
@@ -73,7 +73,3 @@ def main(argv: list[str] | None = None) -> dict:
     print(format_curve(result))
     write_json(args.json, result)
     return result
-
-
-if __name__ == "__main__":
-    main()

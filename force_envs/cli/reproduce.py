@@ -16,9 +16,9 @@ import time
 from pathlib import Path
 from typing import Any
 
+from force_envs.atomic_file import write_json
 from policies.experiments import Context, format_table, result
 from policies.tasks.registry import experiments
-from scripts._common import write_json
 
 
 def parser() -> argparse.ArgumentParser:
@@ -27,7 +27,7 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("experiment", nargs="?", help="experiment name (see --list)")
     p.add_argument("--list", action="store_true", help="list the registered experiments and exit")
     p.add_argument("--quick", action="store_true", help="small version: few demos and episodes (minutes)")
-    p.add_argument("--data", default="datasets/cache", help="folder of cached teacher recordings")
+    p.add_argument("--data", default="datasets", help="datasets root: teacher recordings cached there")
     p.add_argument("--plots", default=None, help="folder for the experiment's figures (none when omitted)")
     p.add_argument("--robot", choices=("jaco", "floating"), default="jaco", help="robot of recordings and runs")
     p.add_argument("--seed", type=int, default=0, help="base seed of recordings and evaluations")
@@ -58,7 +58,3 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     print(f"({out['wall_s']:.0f} s{', quick' if args.quick else ''})")
     write_json(args.json, out)
     return out
-
-
-if __name__ == "__main__":
-    main()

@@ -24,12 +24,12 @@ import time
 from pathlib import Path
 
 from demos.teachers import TEACHERS
+from force_envs.atomic_file import write_json
 from policies.matrix import LocalBackend, RayBackend
 from policies.rl.compare import Comparison, compare, plot_curves, summary_rows
 from policies.rl.resample import AGENT_HZ
 from policies.rl.tasks import RL_TASKS
 from policies.rl.training import METHODS
-from scripts._common import write_json
 
 
 def format_summary(rows: list[dict], lfd: dict, teacher: dict) -> str:
@@ -56,7 +56,7 @@ def main(argv: list[str] | None = None) -> dict:
     parser.add_argument("--demos", type=int, default=None, help="teacher demos to record (default: the paper's)")
     parser.add_argument("--robot", choices=("jaco", "floating"), default="jaco", help="robot of the demos and agents")
     parser.add_argument("--agent-hz", type=float, default=AGENT_HZ, help="the agents' rate (Hz)")
-    parser.add_argument("--data", default="datasets/cache", help="datasets root (recorded there if missing)")
+    parser.add_argument("--data", default="datasets", help="datasets root (the demos are recorded there if missing)")
     parser.add_argument("--out", default="results/rl", help="folder for the fitted base policy and SB3 checkpoints")
     parser.add_argument("--workers", type=int, default=2, help="local worker processes")
     parser.add_argument("--ray", nargs="?", const="", default=None, metavar="ADDRESS",
@@ -92,7 +92,3 @@ def main(argv: list[str] | None = None) -> dict:
     print(format_summary(rows, result["lfd"], result["teacher"]))
     write_json(args.json, result)
     return result
-
-
-if __name__ == "__main__":
-    main()

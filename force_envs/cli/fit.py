@@ -3,7 +3,7 @@
     force-envs fit --task polish --data datasets --out results/polish_policy.npz
     force-envs fit --task polish --policy constant_force --data datasets --out results/polish_constant.npz
 
-``--data`` is the datasets root ``force-envs record --out`` wrote (it must hold every dataset the policy reads:
+``--data`` is the datasets root ``force-envs record --data`` wrote (it must hold every dataset the policy reads:
 ``force-envs fit --task T --list`` shows them). The saved file remembers its policy (``task/name``), so
 ``force-envs evaluate`` needs only the file.
 """
@@ -18,8 +18,9 @@ from typing import Any
 import policies
 from demos.recorder import load_dataset
 from demos.teachers import TEACHERS
+from force_envs.atomic_file import write_json
+from force_envs.cli.common import task_argument
 from policies.tasks.registry import PolicySpec, get_policy, policies_of
-from scripts._common import task_argument, write_json
 
 
 def load_datasets(spec: PolicySpec, root: str | Path) -> dict[str, Any]:
@@ -47,7 +48,7 @@ def parser() -> argparse.ArgumentParser:
     task_argument(p)
     p.add_argument("--policy", default=None, help="policy name within the task (default: the task's first; "
                    "--list shows them)")
-    p.add_argument("--data", default="datasets", help="datasets root written by `force-envs record --out`")
+    p.add_argument("--data", default="datasets", help="datasets root written by `force-envs record --data`")
     p.add_argument("--out", default=None, help="policy file to write (.npz added if missing; default "
                    "results/<task>_<policy>.npz)")
     p.add_argument("--seed", type=int, default=0, help="seed of the fit's random parts (EM initialisation, ...)")
@@ -81,7 +82,3 @@ def main(argv: list[str] | None = None) -> dict:
     print(f"fitted {spec.key} from {list(spec.datasets)} in {fit_s:.1f} s; saved {path}")
     write_json(args.json, figures)
     return figures
-
-
-if __name__ == "__main__":
-    main()

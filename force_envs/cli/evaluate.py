@@ -15,9 +15,10 @@ import argparse
 from typing import Any
 
 import policies
+from force_envs.atomic_file import write_json
+from force_envs.cli.common import env_kwargs_argument, task_argument
 from policies.evaluation import evaluate_policy, evaluate_teacher
 from policies.tasks.registry import PolicySpec, get_policy
-from scripts._common import env_kwargs_argument, task_argument, write_json
 
 
 def resolve_spec(task: str, policy_file: str) -> PolicySpec:
@@ -69,13 +70,9 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         t = out["teacher"]["metrics"].get(k, float("nan")) if "teacher" in out else float("nan")
         print(f"{k:{width}s}  {v:10.4g}  {t:10.4g}")
     if args.video:
-        from scripts.video import record_video
+        from force_envs.cli.video import record_video
 
         out["video"] = record_video(spec, policy, args.video, args.seed, args.robot, args.env_kwargs)
         print(f"video: {out['video']}")
     write_json(args.json, out)
     return out
-
-
-if __name__ == "__main__":
-    main()

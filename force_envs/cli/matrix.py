@@ -14,8 +14,9 @@ import argparse
 from pathlib import Path
 from typing import Any
 
+from force_envs.atomic_file import write_json, write_text
+from force_envs.cli.common import policy_task
 from policies.matrix import LocalBackend, RayBackend, Sweep, markdown_table, run_sweep
-from scripts._common import policy_task, write_json, write_text
 
 
 def parser() -> argparse.ArgumentParser:
@@ -30,7 +31,7 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--workers", type=int, default=2, help="local worker processes (ignored with --ray)")
     p.add_argument("--ray", nargs="?", const="", default=None, metavar="ADDRESS",
                    help="run the cells as Ray tasks; no ADDRESS starts a local Ray (needs the [scale] extra)")
-    p.add_argument("--data", default="datasets/cache", help="folder of cached teacher recordings")
+    p.add_argument("--data", default="datasets", help="datasets root: teacher recordings cached there")
     p.add_argument("--work", default="results/matrix", help="folder for the fitted policy files")
     p.add_argument("--quiet", action="store_true", help="no progress bars")
     p.add_argument("--json", default=None, help="write the cells (README 'Result files' contract); also .md")
@@ -58,7 +59,3 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     if args.json:
         write_text(Path(args.json).with_suffix(".md"), table)
     return out
-
-
-if __name__ == "__main__":
-    main()

@@ -1,13 +1,13 @@
 """Speed figures: env steps per second, simulated seconds per wall second, and the ratio to raw ``mj_step``.
 
     force-envs bench --task polish [--steps 2000] [--json out.json]
-    force-envs bench --task peg_in_hole [--episodes 2]   # any key of demos.teachers.TEACHERS
-    force-envs bench --all [--episodes 1] [--vector-steps 300] --json out.json   # every task, one table
-    force-envs bench --section lfd      # per-step and fit times of the LfD models (scripts/lfd_timings.py)
+    force-envs bench --task peg_in_hole [--demos 2]   # any key of demos.teachers.TEACHERS
+    force-envs bench --all [--demos 1] [--vector-steps 300] --json out.json   # every task, one table
+    force-envs bench --section lfd      # per-step and fit times of the LfD models (force_envs/cli/lfd_timings.py)
 
 Polish: for each robot (Jaco, floating) and control rate (20 Hz, and the teacher's 125 Hz), the env runs a
 polishing stroke in contact (impedance mode, ~11 N while sliding along the path). Other tasks, for each robot:
-"teacher", the task's scripted teacher runs ``--episodes`` demonstrations (every env it steps, at the teacher's
+"teacher", the task's scripted teacher runs ``--demos`` demonstrations (every env it steps, at the teacher's
 rate; the teacher's own Python is not counted); "replay", the first of them replayed at 20 Hz in impedance mode
 (its TCP path and sensed force as feed-forward), the policy rate the speed target is set for. "raw" is the time
 spent inside ``mj_step`` during that same run (same model, substeps and trajectory), so ratio = env wall time /
@@ -38,8 +38,8 @@ import numpy as np
 import force_envs  # noqa: F401
 import force_envs.env as env_module
 from demos.teachers import TEACHERS
+from force_envs.atomic_file import write_json
 from force_envs.control.command import ImpedanceCommand, impedance_action
-from scripts._common import write_json
 
 
 class _StepTimer:
@@ -336,14 +336,14 @@ def main(argv: list[str] | None = None) -> dict:
         help="env: the env's speed; lfd: per-step and fit times of the LfD models",
     )
     parser.add_argument("--steps", type=int, default=2000, help="polish: env steps per row")
-    parser.add_argument("--episodes", type=int, default=2, help="other tasks: teacher demonstrations per robot")
+    parser.add_argument("--demos", type=int, default=2, help="other tasks: teacher demonstrations per robot")
     parser.add_argument("--num-envs", type=int, default=2, help="--all: envs per vector env")
     parser.add_argument("--vector-steps", type=int, default=300, help="--all: vector steps timed per mode")
     parser.add_argument("--vector-repeats", type=int, default=3, help="--all: interleaved repetitions per mode")
     parser.add_argument("--json", default=None, help="write the figures (DESIGN.md 'Result files' contract) here")
     args = parser.parse_args(argv)
     if args.section == "lfd":
-        from scripts.lfd_timings import lfd_timings
+        from force_envs.cli.lfd_timings import lfd_timings
 
         timings = lfd_timings()
         for key, value in timings.items():
@@ -356,13 +356,9 @@ def main(argv: list[str] | None = None) -> dict:
     if args.vector_repeats < 1:
         raise SystemExit(f"--vector-repeats must be >= 1, got {args.vector_repeats}")
     tasks = ALL_TASKS if args.all else (args.task,)
-    rows = [row for task in tasks for row in bench_task(task, args.steps, args.episodes)]
+    rows = [row for task in tasks for row in bench_task(task, args.steps, args.demos)]
     vector = bench_vector(args.num_envs, args.vector_steps, args.vector_repeats) if args.all else []
     print_table(rows, vector)
     figures = {"rows": rows, "vector": vector}
     write_json(args.json, figures)
     return figures
-
-
-if __name__ == "__main__":
-    main()
