@@ -1,6 +1,6 @@
-"""Seed 003 sec. IV-B on Button-v0 (policies.tasks.button, policies.tasks.seed003): the belief-to-stiffness map
-and the force feed-forward on a synthetic two-state model, no privileged reads, and a fitted Condition 3 that
-clicks the button (floating robot, 2 demonstrations)."""
+"""Seed 003 sec. IV-B on Button-v0 (policies.tasks.button, policies.skills.hsmm_contact_stiffness): the
+belief-to-stiffness map and the force feed-forward on a synthetic two-state model, no privileged reads, and a fitted
+Condition 3 that clicks the button (floating robot, 2 demonstrations)."""
 
 
 import gymnasium as gym
@@ -15,9 +15,9 @@ from policies.models.hsmm import HiddenSemiMarkovModel
 from policies.protocol import public_observation, rollout
 from policies.tasks.button import POLICIES
 from policies.tasks.button.experiments import CONDITIONS, POS_STD
-from policies.tasks.seed003 import fit
-from policies.tasks.seed003.data import FORCE, POS, POSE_IDX, TWIST_IDX, demonstration_sequences
-from policies.tasks.seed003.policy import HSMMSkillPolicy
+from policies.skills.hsmm_contact_stiffness import fit
+from policies.skills.hsmm_contact_stiffness.data import FORCE, POS, POSE_IDX, TWIST_IDX, demonstration_sequences
+from policies.skills.hsmm_contact_stiffness.policy import HSMMSkillPolicy
 
 DOWN = np.array([0.0, 1.0, 0.0, 0.0])  # tool z along world -z (the Button's pen)
 FREE_POS, PRESS_POS = np.array([0.42, 0.12, 0.15]), np.array([0.42, 0.12, 0.09])
@@ -25,7 +25,7 @@ PRESS_FORCE = 20.0  # N: the cap pushes the pen up (+z world) while pressed
 
 
 def _two_state_model() -> HiddenSemiMarkovModel:
-    """A free state above the button and a pressing state on it (17 columns of seed003.data)."""
+    """A free state above the button and a pressing state on it (17 columns of hsmm_contact_stiffness.data)."""
     mu = np.zeros((2, 17))
     mu[:, list(POS)] = [FREE_POS, PRESS_POS]
     mu[:, 6:10] = DOWN

@@ -1,6 +1,6 @@
-"""Seed 001's skill (policies.tasks.seed001) and its Iron-v0 policies: eqs. 4, 6 and 7 through the two-phase fit,
-the ironing policies with and without the force profile, save/load, stochastic replay, public keys only, and the
-quick Fig. 7 / stiffness experiments."""
+"""Seed 001's skill (policies.skills.pd_mixture_force_profile) and its Iron-v0 policies: eqs. 4, 6 and 7 through the
+two-phase fit, the ironing policies with and without the force profile, save/load, stochastic replay, public keys only,
+and the quick Fig. 7 / stiffness experiments."""
 
 
 import gymnasium as gym
@@ -14,7 +14,7 @@ from policies.experiments import Context, cached_dataset
 from policies.models.pd_mixture import force_envelope
 from policies.protocol import rollout
 from policies.tasks.registry import experiments, get_policy
-from policies.tasks.seed001.fit import fit_skill
+from policies.skills.pd_mixture_force_profile.fit import fit_skill
 
 DT = 0.01
 K_RANGE = (200.0, 1000.0)

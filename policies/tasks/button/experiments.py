@@ -2,9 +2,9 @@
 
 Protocol (paper): D = 4 demonstrations, an N = 10 HSMM; Conditions 1-3 on the demonstrated button, 4a / 4b with
 it 2 cm lower / higher (unobserved). Each row averages 10 seeded reproductions (env seeds ``seed + 1000 + i``)
-measured against the 4 demonstrations (:mod:`policies.tasks.seed003.reproduction`); success is the task's own
-(clicked once, released, retracted: read by the env from the simulator, metrics only). Conditions 2-4 share one
-HSMM with force, Condition 1 has its own without force. The full run also fits N = 5 and 15 and reports the N
+measured against the 4 demonstrations (:mod:`policies.skills.hsmm_contact_stiffness.reproduction`); success is the
+task's own (clicked once, released, retracted: read by the env from the simulator, metrics only). Conditions 2-4 share
+one HSMM with force, Condition 1 has its own without force. The full run also fits N = 5 and 15 and reports the N
 that BIC picks. ``--quick``: 2 demonstrations, 1 reproduction per row, no BIC.
 """
 
@@ -14,12 +14,12 @@ from dataclasses import dataclass
 from typing import Any
 
 from policies.experiments import Context, Experiment, Row
-from policies.tasks.seed003 import fit as seed003_fit
-from policies.tasks.seed003.data import demonstration_sequences
-from policies.tasks.seed003.reproduction import plot_tool_z, reference_of, table_row, variant
+from policies.skills.hsmm_contact_stiffness import fit as hsmm_fit
+from policies.skills.hsmm_contact_stiffness.data import demonstration_sequences
+from policies.skills.hsmm_contact_stiffness.reproduction import plot_tool_z, reference_of, table_row, variant
 
 TASK = "button"
-#: m: the pose floor of seed003.fit.regularise_pose (the 2 cm of Conditions 4a/4b).
+#: m: the pose floor of hsmm_contact_stiffness.fit.regularise_pose (the 2 cm of Conditions 4a/4b).
 POS_STD = 0.02
 N_STATES = 10
 DEMOS = 4
@@ -93,20 +93,20 @@ def run(context: Context) -> list[Row]:
     forceless, _ = demonstration_sequences(dataset.iterate_episodes(), with_force=False)
     sequences, reference_quat = demonstration_sequences(dataset.iterate_episodes())
     models = {
-        False: seed003_fit.fit_model(forceless, N_STATES, context.seed),
-        True: seed003_fit.fit_model(sequences, N_STATES, context.seed),
+        False: hsmm_fit.fit_model(forceless, N_STATES, context.seed),
+        True: hsmm_fit.fit_model(sequences, N_STATES, context.seed),
     }
     episodes = 1 if context.quick else REPRODUCTIONS
     rows, traces = [], []
     for spec, c in zip(POLICIES, CONDITIONS, strict=True):
         seqs = sequences if c.with_force else forceless
-        policy = seed003_fit.skill_policy(models[c.with_force], seqs, reference_quat, c.select_stiffness, POS_STD)
+        policy = hsmm_fit.skill_policy(models[c.with_force], seqs, reference_quat, c.select_stiffness, POS_STD)
         ours, trace = table_row(spec, policy, reference, episodes, context, context.seed + EVAL_SEED_OFFSET)
         rows.append(Row(c.name, variant(spec), episodes, ours, dict(c.paper)))
         traces.append((c.name, trace.arrays(0)))
     if not context.quick:
-        scores = {N_STATES: seed003_fit.bic(models[True], sequences)}
-        scores |= seed003_fit.bic_by_n_states(sequences, [n for n in BIC_CANDIDATES if n != N_STATES], context.seed)
+        scores = {N_STATES: hsmm_fit.bic(models[True], sequences)}
+        scores |= hsmm_fit.bic_by_n_states(sequences, [n for n in BIC_CANDIDATES if n != N_STATES], context.seed)
         best = min(scores, key=scores.get)
         rows[2] = Row(
             rows[2].label,

@@ -1,8 +1,8 @@
 """Iron-v0's skill policies (seed 001 secs. 2-3.3): the mixture of PD systems with stiffness from the kinesthetic
 demonstrations (eqs. 1-4), the force profile from the haptic demonstrations (eqs. 5-7) and the controller of eqs.
 8-9, with (``position_force``) and without (``position_only``) the force profile. The skill itself is shared with
-the push-bar door: :mod:`policies.tasks.seed001`. Experiments (:mod:`policies.tasks.iron.experiments`):
-``iron_fig7``, ``iron_stiffness``, ``iron_task``.
+the push-bar door: :mod:`policies.skills.pd_mixture_force_profile`. Experiments
+(:mod:`policies.tasks.iron.experiments`): ``iron_fig7``, ``iron_stiffness``, ``iron_task``.
 
 Settings (seed 001 leaves them to the user; each is ours):
 
@@ -26,7 +26,7 @@ from __future__ import annotations
 import functools
 
 from policies.tasks.registry import PolicySpec
-from policies.tasks.seed001.fit import fit_policy
+from policies.skills.pd_mixture_force_profile.fit import fit_policy
 
 CONTROL_HZ = 125.0  # the teachers' rate (demos.iron_teacher.RATE_HZ)
 STIFFNESS_ROT = 60.0  # N m/rad: the teacher's replay (demos.iron_teacher.REPLAY_ROT_STIFFNESS)

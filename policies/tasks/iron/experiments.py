@@ -21,7 +21,7 @@ from policies.evaluation import evaluate_policy, evaluate_teacher
 from policies.experiments import Context, Experiment, Row
 from policies.models.pd_mixture import PDMixture
 from policies.tasks.iron import POLICIES
-from policies.tasks.seed001.policy import Seed001Policy, stiffness_axes
+from policies.skills.pd_mixture_force_profile.policy import ForceProfilePDPolicy, stiffness_axes
 
 #: (label, table_offset) of seed 001 Figs. 4 and 7.
 FIG7_CASES: tuple[tuple[str, float | None], ...] = (("table_0", 0.0), ("table_minus_5cm", -0.05), ("no_table", None))
@@ -30,7 +30,7 @@ FIG7_FROM = 1.0  # s: metrics from here on (the iron is lowered from 25-35 mm on
 EVAL_SEED = 100  # evaluation episodes use env seeds context.seed + EVAL_SEED + i, never a demonstration's
 
 
-def _policy(context: Context, name: str) -> Seed001Policy:
+def _policy(context: Context, name: str) -> ForceProfilePDPolicy:
     """Fit ``name`` on the seed 001 protocol's datasets: 6 kinesthetic and 3 force demonstrations (sec. 3.1;
     quick: 3 and 1)."""
     spec = next(p for p in POLICIES if p.name == name)
@@ -63,7 +63,7 @@ def fig7_action(t: float, target: np.ndarray, stiffness: np.ndarray, quat: np.nd
     return impedance_action(command)
 
 
-def _fig7_episode(context: Context, offset: float | None, seed: int, policy: Seed001Policy, target, stiffness):
+def _fig7_episode(context: Context, offset: float | None, seed: int, policy: ForceProfilePDPolicy, target, stiffness):
     """One Fig. 7 run: times (s), true force on the garment (N), TCP height (m)."""
     env = gym.make(
         "force_envs/Iron-v0",
@@ -224,7 +224,7 @@ def _ellipse(ax: Any, centre: np.ndarray, matrix: np.ndarray, semi_axes: Any, **
     ax.add_patch(Ellipse(centre, 2 * a[1], 2 * a[0], angle=angle, fill=False, **kw))
 
 
-def _plot_stiffness(context: Context, policy: Seed001Policy) -> None:
+def _plot_stiffness(context: Context, policy: ForceProfilePDPolicy) -> None:
     path = context.plot("iron_stiffness.png")
     if path is None:
         return

@@ -8,8 +8,8 @@ from typing import Any
 
 from policies.tasks.door.lever_handle.experiments import N_STATES, POS_STD, TABLE_1
 from policies.tasks.registry import PolicySpec
-from policies.tasks.seed003.fit import fit_skill
-from policies.tasks.seed003.policy import CONTROL_HZ, HSMMSkillPolicy
+from policies.skills.hsmm_contact_stiffness.fit import fit_skill
+from policies.skills.hsmm_contact_stiffness.policy import CONTROL_HZ, HSMMSkillPolicy
 
 TASK = "door_lever_handle"
 

@@ -2,23 +2,24 @@
 
 Protocol (paper): D = 10 simultaneous pose-and-force demonstrations, an N = 15 HSMM, reproductions at 100 Hz with
 ``k_max`` 2000 N/m / 200 N m/rad and ``k_min`` 0; RMSE of position, orientation and force against the non-aligned
-demonstrations (:mod:`policies.tasks.seed003.reproduction`). We average 10 seeded reproductions (env seeds
-``seed + 1000 + i``: start poses and spring scales the demonstrations did not have) and report the task's success
+demonstrations (:mod:`policies.skills.hsmm_contact_stiffness.reproduction`). We average 10 seeded reproductions (env
+seeds ``seed + 1000 + i``: start poses and spring scales the demonstrations did not have) and report the task's success
 (the latch released, read by the env from the simulator: metrics only). The full run also fits N = 10 and 20 and
 reports the N that BIC picks among 10, 15, 20 (the paper chose N by hand and names BIC as the alternative), and adds,
 as ``extra``, the same reproductions with ``k_min`` = 200 N/m (not the paper's setting: with ``k_min`` = 0 the lever
-often stalls, see :mod:`policies.tasks.seed003.policy`). ``--quick``: 2 demonstrations, 1 reproduction, no BIC.
+often stalls, see :mod:`policies.skills.hsmm_contact_stiffness.policy`). ``--quick``: 2 demonstrations, 1 reproduction,
+no BIC.
 """
 
 from __future__ import annotations
 
 from policies.experiments import Context, Experiment, Row
-from policies.tasks.seed003 import fit as seed003_fit
-from policies.tasks.seed003.data import demonstration_sequences
-from policies.tasks.seed003.reproduction import plot_reproduction, reference_of, table_row, variant
+from policies.skills.hsmm_contact_stiffness import fit as hsmm_fit
+from policies.skills.hsmm_contact_stiffness.data import demonstration_sequences
+from policies.skills.hsmm_contact_stiffness.reproduction import plot_reproduction, reference_of, table_row, variant
 
 TASK = "door_lever_handle"
-#: m: the pose floor of seed003.fit.regularise_pose.
+#: m: the pose floor of hsmm_contact_stiffness.fit.regularise_pose.
 POS_STD = 0.003
 N_STATES = 15
 DEMOS = 10
@@ -37,20 +38,20 @@ def run(context: Context) -> list[Row]:
     dataset = context.dataset(TASK, 2 if context.quick else DEMOS)
     reference = reference_of(dataset)
     sequences, reference_quat = demonstration_sequences(dataset.iterate_episodes())
-    model = seed003_fit.fit_model(sequences, N_STATES, context.seed)
-    policy = seed003_fit.skill_policy(model, sequences, reference_quat, True, POS_STD)
+    model = hsmm_fit.fit_model(sequences, N_STATES, context.seed)
+    policy = hsmm_fit.skill_policy(model, sequences, reference_quat, True, POS_STD)
     episodes = 1 if context.quick else REPRODUCTIONS
     ours, trace = table_row(spec, policy, reference, episodes, context, context.seed + EVAL_SEED_OFFSET)
     extra = {}
     if not context.quick:
         # Sensitivity, not the paper's setting: the same model with k_min = 200 N/m (the stiffness our impedance
         # mode's damping assumes for a softer axis, force_envs.control.impedance.K_FLOOR_POS).
-        stiff = seed003_fit.skill_policy(model, sequences, reference_quat, True, POS_STD, K_MIN_SENSITIVITY)
+        stiff = hsmm_fit.skill_policy(model, sequences, reference_quat, True, POS_STD, K_MIN_SENSITIVITY)
         extra["k_min_200_n_per_m"], _ = table_row(
             spec, stiff, reference, episodes, context, context.seed + EVAL_SEED_OFFSET
         )
-        scores = {N_STATES: seed003_fit.bic(model, sequences)}
-        scores |= seed003_fit.bic_by_n_states(sequences, [n for n in BIC_CANDIDATES if n != N_STATES], context.seed)
+        scores = {N_STATES: hsmm_fit.bic(model, sequences)}
+        scores |= hsmm_fit.bic_by_n_states(sequences, [n for n in BIC_CANDIDATES if n != N_STATES], context.seed)
         extra |= {
             "bic": {str(n): scores[n] for n in sorted(scores)},
             "n_states": N_STATES,

@@ -1,6 +1,6 @@
 """The push-bar Door-v0's skill policies (seed 001 sec. 3.4): seed 001's mixture of PD systems with stiffness from the
-kinesthetic demonstrations and force profile from the haptic ones (:mod:`policies.tasks.seed001`, shared with
-Iron-v0), with (``position_force``) and without (``position_only``) the force profile. Experiment
+kinesthetic demonstrations and force profile from the haptic ones (:mod:`policies.skills.pd_mixture_force_profile`,
+shared with Iron-v0), with (``position_force``) and without (``position_only``) the force profile. Experiment
 (:mod:`policies.tasks.door.push_bar.experiments`): ``door_push_bar``.
 
 Settings (seed 001 leaves them to the user; each is ours): K = 20 PD systems over the ~3.6 s demonstrations (one per
@@ -16,7 +16,7 @@ import functools
 
 from demos.door_teacher import K_RANGE, PUSH_BAR_HZ, REPLAY_ROT_STIFFNESS
 from policies.tasks.registry import PolicySpec
-from policies.tasks.seed001.fit import fit_policy
+from policies.skills.pd_mixture_force_profile.fit import fit_policy
 
 FIT_OPTIONS = {"n_states": 20, "k_range": K_RANGE, "force_k_range": (100.0, 1000.0), "beta_f": 3.0}
 DATASETS = ("door_push_bar_positional", "door_push_bar")

@@ -16,8 +16,8 @@ import numpy as np
 
 from policies.models.contact_stiffness import ContactMixture, ContactStiffness
 from policies.models.hsmm import HiddenSemiMarkovModel, fit_hsmm
-from policies.tasks.seed003.data import FORCE, POS, POSE_IDX, QUAT, TWIST_IDX, demonstration_sequences
-from policies.tasks.seed003.policy import HSMMSkillPolicy
+from policies.skills.hsmm_contact_stiffness.data import FORCE, POS, POSE_IDX, QUAT, TWIST_IDX, demonstration_sequences
+from policies.skills.hsmm_contact_stiffness.policy import HSMMSkillPolicy
 
 #: Seed 003 sec. IV-A: translational stiffness range (N/m) and the angular k_max (N m/rad).
 K_MAX_POS = 2000.0

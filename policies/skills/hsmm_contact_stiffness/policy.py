@@ -46,7 +46,7 @@ from policies.models.contact_stiffness import ContactStiffness
 from policies.models.hsmm import BeliefRegressor, HiddenSemiMarkovModel, HSMMForwardFilter, integrate_pose
 from policies.models.serialization import nest, register, unnest
 from policies.protocol import Observation
-from policies.tasks.seed003.data import align_quat
+from policies.skills.hsmm_contact_stiffness.data import align_quat
 
 #: Seed 003 sec. IV: the FRI loop rate (Hz) and the damping d_c.
 CONTROL_HZ = 100.0
@@ -65,7 +65,7 @@ class SkillState:
     force: np.ndarray
 
 
-@register("seed003_hsmm_skill")
+@register("hsmm_contact_stiffness_policy")
 class HSMMSkillPolicy:
     """Seed 003's HSMM-GMR skill with belief-selected stiffness (see the module docstring).
 

@@ -18,7 +18,7 @@ Choices where eqs. 8-9 do not carry over (deliberate):
 * Orientation: held at the demonstrations' mean (seed 001 sec. 4: "the orientation of the end-effector was kept
   constant"), with a fixed rotational stiffness ``stiffness_rot`` (N m/rad).
 * Stochastic reproduction (seed 001 Fig. 2): with ``deterministic=False`` each episode draws its attractors from
-  ``N(mu_i, Sigma_i)`` (position and force) with the generator :meth:`Seed001Policy.reset` seeds; the default
+  ``N(mu_i, Sigma_i)`` (position and force) with the generator :meth:`ForceProfilePDPolicy.reset` seeds; the default
   (``True``) uses the means, as the paper's experiments.
 
 The phase advances by ``1 / control_hz`` per call from the episode start (``s = exp(-alpha t)``); past the mean
@@ -50,8 +50,8 @@ def stiffness_axes(stiffness: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return np.maximum(d, 0.0), q
 
 
-@register("seed001_skill")
-class Seed001Policy:
+@register("pd_mixture_force_profile_policy")
+class ForceProfilePDPolicy:
     """Seed 001's skill in the ``impedance`` action mode (module docstring).
 
     Attributes:
@@ -119,7 +119,7 @@ class Seed001Policy:
         return nest("model", self.model.to_arrays()) | {"quat": self.quat, "scalars": np.array(scalars)}
 
     @classmethod
-    def from_arrays(cls, arrays: dict[str, np.ndarray]) -> Seed001Policy:
+    def from_arrays(cls, arrays: dict[str, np.ndarray]) -> ForceProfilePDPolicy:
         control_hz, use_force, stiffness_rot, damping_ratio = arrays["scalars"].tolist()
         model = PDMixture.from_arrays(unnest("model", arrays))
         return cls(model, arrays["quat"], control_hz, bool(use_force), stiffness_rot, damping_ratio)

@@ -28,8 +28,8 @@ from typing import Any
 import numpy as np
 
 from policies.models.pd_mixture import PDMixture, PDSystems, force_envelope, time_weights
-from policies.tasks.seed001 import data
-from policies.tasks.seed001.policy import Seed001Policy
+from policies.skills.pd_mixture_force_profile import data
+from policies.skills.pd_mixture_force_profile.policy import ForceProfilePDPolicy
 
 
 def fit_force_profile(
@@ -106,12 +106,12 @@ def fit_policy(
     stiffness_rot: float,
     seed: int = 0,
     **options: Any,
-) -> Seed001Policy:
-    """A registered :class:`~policies.tasks.seed001.policy.Seed001Policy` from the phase-1 dataset
+) -> ForceProfilePDPolicy:
+    """A registered :class:`~policies.skills.pd_mixture_force_profile.policy.ForceProfilePDPolicy` from the phase-1 dataset
     ``datasets[positional]`` and the phase-2 dataset ``datasets[force]`` (``MinariDataset``s); ``options`` go to
     :func:`fit_skill` (``n_states``, ``k_range``, ``force_k_range`` are required; ``beta_f`` also scales the
-    recorded forces back to the haptic input, :func:`policies.tasks.seed001.data.haptic_forces`). The fit is
-    deterministic: ``seed`` is unused."""
+    recorded forces back to the haptic input, :func:`policies.skills.pd_mixture_force_profile.data.haptic_forces`). The
+    fit is deterministic: ``seed`` is unused."""
     del seed
     phase1 = list(datasets[positional].iterate_episodes())
     phase2 = list(datasets[force].iterate_episodes())
@@ -120,4 +120,4 @@ def fit_policy(
         raise ValueError(f"demonstrations were recorded every {dt} s, the policy runs at {control_hz} Hz")
     beta_f = float(options.get("beta_f", 3.0))
     model = fit_skill(data.positions(phase1), data.haptic_forces(phase2, beta_f), dt, **options)
-    return Seed001Policy(model, data.mean_orientation(phase1), control_hz, use_force, stiffness_rot)
+    return ForceProfilePDPolicy(model, data.mean_orientation(phase1), control_hz, use_force, stiffness_rot)
