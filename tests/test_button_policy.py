@@ -13,11 +13,11 @@ from policies.experiments import cached_dataset
 from policies.models import quaternion
 from policies.models.hsmm import HiddenSemiMarkovModel
 from policies.protocol import public_observation, rollout
-from policies.tasks.button import POLICIES
-from policies.tasks.button.experiments import CONDITIONS, POS_STD
 from policies.skills.hsmm_contact_stiffness import fit
 from policies.skills.hsmm_contact_stiffness.data import FORCE, POS, POSE_IDX, TWIST_IDX, demonstration_sequences
 from policies.skills.hsmm_contact_stiffness.policy import HSMMSkillPolicy
+from policies.tasks.button import POLICIES
+from policies.tasks.button.experiments import CONDITIONS, POS_STD
 
 DOWN = np.array([0.0, 1.0, 0.0, 0.0])  # tool z along world -z (the Button's pen)
 FREE_POS, PRESS_POS = np.array([0.42, 0.12, 0.15]), np.array([0.42, 0.12, 0.09])

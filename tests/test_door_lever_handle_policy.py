@@ -9,9 +9,9 @@ import pytest
 import policies
 from policies.experiments import Context, cached_dataset
 from policies.protocol import public_observation, rollout
+from policies.skills.hsmm_contact_stiffness.reproduction import reference_of, table_row
 from policies.tasks.door.lever_handle import POLICIES, fit
 from policies.tasks.registry import experiments
-from policies.skills.hsmm_contact_stiffness.reproduction import reference_of, table_row
 
 TASK = "door_lever_handle"
 

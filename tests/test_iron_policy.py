@@ -13,8 +13,8 @@ from force_envs.control.command import ImpedanceCommand, impedance_action
 from policies.experiments import Context, cached_dataset
 from policies.models.pd_mixture import force_envelope
 from policies.protocol import rollout
-from policies.tasks.registry import experiments, get_policy
 from policies.skills.pd_mixture_force_profile.fit import fit_skill
+from policies.tasks.registry import experiments, get_policy
 
 DT = 0.01
 K_RANGE = (200.0, 1000.0)

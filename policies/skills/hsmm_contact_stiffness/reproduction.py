@@ -24,8 +24,8 @@ from policies.evaluation import evaluate_policy
 from policies.experiments import Context
 from policies.models import quaternion
 from policies.protocol import Observation
-from policies.tasks.registry import PolicySpec
 from policies.skills.hsmm_contact_stiffness.policy import HSMMSkillPolicy, SkillState
+from policies.tasks.registry import PolicySpec
 
 #: The env's episode metrics -> the docs/design.md keys of Tables I-II.
 TABLE_KEYS = {"pos_rmse": "rmse_pos_m", "rot_rmse_deg": "rmse_rot_deg", "force_rmse_demo": "rmse_force_n"}

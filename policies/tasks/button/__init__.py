@@ -14,10 +14,10 @@ import functools
 from collections.abc import Mapping
 from typing import Any
 
-from policies.tasks.button.experiments import CONDITIONS, N_STATES, POS_STD, TABLE_2
-from policies.tasks.registry import PolicySpec
 from policies.skills.hsmm_contact_stiffness.fit import fit_skill
 from policies.skills.hsmm_contact_stiffness.policy import CONTROL_HZ, HSMMSkillPolicy
+from policies.tasks.button.experiments import CONDITIONS, N_STATES, POS_STD, TABLE_2
+from policies.tasks.registry import PolicySpec
 
 TASK = "button"
 

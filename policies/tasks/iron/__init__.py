@@ -25,8 +25,8 @@ from __future__ import annotations
 
 import functools
 
-from policies.tasks.registry import PolicySpec
 from policies.skills.pd_mixture_force_profile.fit import fit_policy
+from policies.tasks.registry import PolicySpec
 
 CONTROL_HZ = 125.0  # the teachers' rate (demos.iron_teacher.RATE_HZ)
 STIFFNESS_ROT = 60.0  # N m/rad: the teacher's replay (demos.iron_teacher.REPLAY_ROT_STIFFNESS)

@@ -20,8 +20,8 @@ from force_envs.tasks.iron import BOARD_CENTER, eq10_force
 from policies.evaluation import evaluate_policy, evaluate_teacher
 from policies.experiments import Context, Experiment, Row
 from policies.models.pd_mixture import PDMixture
-from policies.tasks.iron import POLICIES
 from policies.skills.pd_mixture_force_profile.policy import ForceProfilePDPolicy, stiffness_axes
+from policies.tasks.iron import POLICIES
 
 #: (label, table_offset) of seed 001 Figs. 4 and 7.
 FIG7_CASES: tuple[tuple[str, float | None], ...] = (("table_0", 0.0), ("table_minus_5cm", -0.05), ("no_table", None))

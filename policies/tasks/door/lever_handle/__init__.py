@@ -6,10 +6,10 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import Any
 
-from policies.tasks.door.lever_handle.experiments import N_STATES, POS_STD, TABLE_1
-from policies.tasks.registry import PolicySpec
 from policies.skills.hsmm_contact_stiffness.fit import fit_skill
 from policies.skills.hsmm_contact_stiffness.policy import CONTROL_HZ, HSMMSkillPolicy
+from policies.tasks.door.lever_handle.experiments import N_STATES, POS_STD, TABLE_1
+from policies.tasks.registry import PolicySpec
 
 TASK = "door_lever_handle"
 

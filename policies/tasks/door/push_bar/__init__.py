@@ -15,8 +15,8 @@ from __future__ import annotations
 import functools
 
 from demos.door_teacher import K_RANGE, PUSH_BAR_HZ, REPLAY_ROT_STIFFNESS
-from policies.tasks.registry import PolicySpec
 from policies.skills.pd_mixture_force_profile.fit import fit_policy
+from policies.tasks.registry import PolicySpec
 
 FIT_OPTIONS = {"n_states": 20, "k_range": K_RANGE, "force_k_range": (100.0, 1000.0), "beta_f": 3.0}
 DATASETS = ("door_push_bar_positional", "door_push_bar")
