@@ -107,7 +107,7 @@ def fit_policy(
     seed: int = 0,
     **options: Any,
 ) -> ForceProfilePDPolicy:
-    """A registered :class:`~policies.skills.pd_mixture_force_profile.policy.ForceProfilePDPolicy` from the phase-1 dataset
+    """A registered :class:`~.policy.ForceProfilePDPolicy` from the phase-1 dataset
     ``datasets[positional]`` and the phase-2 dataset ``datasets[force]`` (``MinariDataset``s); ``options`` go to
     :func:`fit_skill` (``n_states``, ``k_range``, ``force_k_range`` are required; ``beta_f`` also scales the
     recorded forces back to the haptic input, :func:`policies.skills.pd_mixture_force_profile.data.haptic_forces`). The
