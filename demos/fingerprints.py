@@ -172,6 +172,8 @@ class Deviation:
     force_n: float
     metric_rel: float
     metric_worst: str
+    metrics_added: list[str] = field(default_factory=list)
+    metrics_removed: list[str] = field(default_factory=list)
     problems: list[str] = field(default_factory=list)
 
     @property
@@ -180,12 +182,17 @@ class Deviation:
 
     def describe(self) -> str:
         """One line: the task and the size of each change."""
+        keys = "".join(
+            f"; metrics {how}: {', '.join(ks)}"
+            for how, ks in (("added", self.metrics_added), ("removed", self.metrics_removed))
+            if ks
+        )
         if self.identical:
-            return f"{self.task}: bit-identical"
+            return f"{self.task}: bit-identical{keys}"
         return (
             f"{self.task}: steps {self.steps:+d}, TCP position {self.pos_m * 1e3:.3g} mm, quaternion "
             f"{self.quat:.3g}, true force {self.force_n:.3g} N, end metric {self.metric_rel:.3g} relative "
-            f"({self.metric_worst or '-'})"
+            f"({self.metric_worst or '-'}){keys}"
         )
 
 
@@ -199,12 +206,13 @@ def compare(reference: Fingerprint, new: Fingerprint, tolerance: Tolerance = TOL
     """The :class:`Deviation` of ``new`` from ``reference``; its ``problems`` name each quantity over ``tolerance``.
 
     Samples are compared index by index, so a demonstration of another length is compared at the same fractions of
-    its length (its length change is reported, and fails unless ``tolerance.steps`` allows it).
+    its length (its length change is reported, and fails unless ``tolerance.steps`` allows it). End metrics are
+    compared where both have them: a metric added to or removed from the task's ``info`` is an API change, not a
+    physics change (:attr:`Deviation.metrics_added`, :attr:`Deviation.metrics_removed` list them).
     """
     worst, rel = "", 0.0
-    keys = sorted(set(reference.metrics) | set(new.metrics))
-    for k in keys:
-        a, b = reference.metrics.get(k, math.nan), new.metrics.get(k, math.nan)
+    for k in sorted(set(reference.metrics) & set(new.metrics)):
+        a, b = reference.metrics[k], new.metrics[k]
         if math.isnan(a) and math.isnan(b):
             continue
         change = abs(a - b) / max(abs(a), 1e-9) if math.isfinite(a) and math.isfinite(b) else math.inf
@@ -219,6 +227,8 @@ def compare(reference: Fingerprint, new: Fingerprint, tolerance: Tolerance = TOL
         _max_abs(reference.force, new.force),
         rel,
         worst,
+        sorted(set(new.metrics) - set(reference.metrics)),
+        sorted(set(reference.metrics) - set(new.metrics)),
     )
     checks = (
         ("demonstration length (steps)", abs(dev.steps), tolerance.steps),

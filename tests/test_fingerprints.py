@@ -76,3 +76,13 @@ def test_samples_span_the_demonstration():
         assert ref.steps > fp.SAMPLES, task
         assert ref.pos.shape == (fp.SAMPLES, 3) and ref.quat.shape == (fp.SAMPLES, 4), task
         assert np.allclose(np.linalg.norm(ref.quat, axis=1), 1.0), task
+
+
+def test_added_or_removed_metrics_are_listed_not_failed():
+    ref = REFERENCES["iron"]
+    key = next(iter(ref.metrics))
+    metrics = {k: v for k, v in ref.metrics.items() if k != key} | {"reward_new_term": 1.0}
+    dev = fp.compare(ref, dataclasses.replace(ref, metrics=metrics))
+    assert dev.ok and dev.identical
+    assert (dev.metrics_added, dev.metrics_removed) == (["reward_new_term"], [key])
+    assert dev.describe() == f"iron: bit-identical; metrics added: reward_new_term; metrics removed: {key}"
