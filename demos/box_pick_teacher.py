@@ -27,16 +27,28 @@ profile, hand wander, touch threshold, reaction time, pedal timing, where on the
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 
 import gymnasium as gym
 import numpy as np
 
 from demos.person import HandParams, Variability, hand_wrench, smooth_noise, speed_profile
-from demos.teachers import Recording
+from demos.teaching import Recording, TeacherInfo, at_least, recording, succeeded, teacher_env
 from force_envs.tasks.box_pick import BOX_HALF, COLUMN_Y, GRID_X, GRIPPER_TOOL, PLACE_XY, START_POS
 
+ENV_ID = "force_envs/BoxPick-v0"
+#: This module's entries of :data:`demos.teachers.TEACHERS` and their place there (:mod:`demos.teaching`).
+ORDER = 6
+TEACHERS = (
+    TeacherInfo(
+        "box_pick",
+        "force_envs/box_pick/teacher-v0",
+        ENV_ID,
+        2,
+        "seed 004 sec. V box picking by touch: two demonstrations, gripper pedal",
+    ),
+)
 #: Teaching rate (Hz): seed 004 gives none; 125 Hz as the other teachers.
 RATE_HZ = 125.0
 #: seed 004 sec. V: demonstration A (boxes p11, p21, p22), then B (p11 alone).
@@ -212,22 +224,18 @@ def record(
     paper_arrangements: bool = True,
     params: BoxTeacherParams | None = None,
 ) -> Recording:
-    """The :mod:`demos.teachers` interface. Episode i uses env seed ``seed + i``; with ``paper_arrangements`` the
+    """The :mod:`demos.teaching` interface. Episode i uses env seed ``seed + i``; with ``paper_arrangements`` the
     first two are seed 004's demos A and B (boxes p11, p21, p22; p11), every other episode a random valid
     arrangement drawn by the env (unless ``env_kwargs`` fixes ``arrangement``)."""
-    if episodes < 1:
-        raise ValueError(f"episodes must be >= 1, got {episodes}")
+    at_least(1, episodes=episodes)
     params = params or BoxTeacherParams()
-    kw = {"robot": robot, "control_hz": RATE_HZ, **(env_kwargs or {})}
-    env = gym.make("force_envs/BoxPick-v0", control="kinesthetic", **kw)
-    fixed = "arrangement" in kw
-    successes: list[bool] = []
+    env = teacher_env(ENV_ID, env_kwargs, control="kinesthetic", robot=robot, control_hz=RATE_HZ)
+    fixed = "arrangement" in (env_kwargs or {})
 
-    def run(recording_env: gym.Env) -> None:
+    def demonstrations(recording_env: gym.Env) -> Iterator[bool]:
         for i in range(episodes):
             paper = paper_arrangements and not fixed and i < len(PAPER_ARRANGEMENTS)
             options = {"arrangement": PAPER_ARRANGEMENTS[i]} if paper else None
-            info = demonstrate(recording_env, seed + i, options, params)
-            successes.append(bool(info.get("is_success", False)))
+            yield succeeded(demonstrate(recording_env, seed + i, options, params))
 
-    return Recording(run, env, successes)
+    return recording(env, demonstrations)

@@ -27,16 +27,29 @@ is (privileged scene state, as a person sees it) and feels force only through th
 from __future__ import annotations
 
 import enum
+from collections.abc import Iterator
 from dataclasses import dataclass
 
 import gymnasium as gym
 import numpy as np
 
 from demos.person import HandParams, Variability, hand_wrench, smooth_noise, speed_profile
-from demos.teachers import Recording
+from demos.teaching import Recording, TeacherInfo, at_least, recording, succeeded, teacher_env
 from force_envs.stepping import step_until_done
 from force_envs.tasks.button import TOOL_QUAT
 
+ENV_ID = "force_envs/Button-v0"
+#: This module's entries of :data:`demos.teachers.TEACHERS` and their place there (:mod:`demos.teaching`).
+ORDER = 2
+TEACHERS = (
+    TeacherInfo(
+        "button",
+        "force_envs/button/teacher-v0",
+        ENV_ID,
+        4,
+        "seed 003 sec. IV-B push button: simultaneous kinesthetic pose and force demonstrations",
+    ),
+)
 #: Seed 003 sec. IV: the FRI loop and the recording ran at 100 Hz.
 RATE_HZ = 100.0
 _DOWN = np.array([0.0, 0.0, -1.0])
@@ -194,18 +207,14 @@ def _act(
 def record(
     robot: str, episodes: int, seed: int, env_kwargs: dict | None = None, params: ButtonTeacherParams | None = None
 ) -> Recording:
-    """The :mod:`demos.teachers` interface: ``episodes`` kinesthetic demonstrations at 100 Hz, episode ``i`` seeded
+    """The :mod:`demos.teaching` interface: ``episodes`` kinesthetic demonstrations at 100 Hz, episode ``i`` seeded
     ``seed + i`` (env and person). The kinesthetic episodes themselves are the recording (seed 003: pose and force
     demonstrated together)."""
-    if episodes < 1:
-        raise ValueError(f"episodes must be >= 1, got {episodes}")
-    kw = {"robot": robot, "control_hz": RATE_HZ, **(env_kwargs or {})}
-    env = gym.make("force_envs/Button-v0", control="kinesthetic", **kw)
-    successes: list[bool] = []
+    at_least(1, episodes=episodes)
+    env = teacher_env(ENV_ID, env_kwargs, control="kinesthetic", robot=robot, control_hz=RATE_HZ)
 
-    def run(recording_env: gym.Env) -> None:
+    def demonstrations(recording_env: gym.Env) -> Iterator[bool]:
         for i in range(episodes):
-            info = demonstrate(recording_env, seed + i, params)
-            successes.append(bool(info.get("is_success", False)))
+            yield succeeded(demonstrate(recording_env, seed + i, params))
 
-    return Recording(run, env, successes)
+    return recording(env, demonstrations)

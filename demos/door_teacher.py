@@ -40,6 +40,7 @@ lever give. Person-like variability (speed, hesitation, wander, force level and 
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from dataclasses import dataclass
 
 import gymnasium as gym
@@ -47,7 +48,7 @@ import mujoco
 import numpy as np
 
 from demos.person import HandParams, Variability, hand_wrench, smooth_noise, speed_profile
-from demos.teachers import Recording
+from demos.teaching import Recording, TeacherInfo, at_least, recording, succeeded, teacher_env
 from force_envs.control.command import ImpedanceCommand, impedance_action
 from force_envs.sim.rotations import quat_mul, rotvec_to_quat
 from force_envs.tasks.door import DEG, DOOR_T, DOOR_X, HINGE_Y, LEVER_HANDLE, LEVER_HUB, PUSH_BAR, tool_down_quat
@@ -55,6 +56,37 @@ from force_envs.tasks.door import DEG, DOOR_T, DOOR_X, HINGE_Y, LEVER_HANDLE, LE
 ENV_ID = "force_envs/Door-v0"
 PUSH_BAR_HZ = 125.0  # seed 001 gives no rate: the package default
 LEVER_HZ = 100.0  # seed 003 sec. IV: 100 Hz
+#: This module's entries of :data:`demos.teachers.TEACHERS` and their place there (:mod:`demos.teaching`).
+ORDER = 3
+TEACHERS = (
+    TeacherInfo(
+        "door_push_bar",
+        "force_envs/door_push_bar/teacher-v0",
+        ENV_ID,
+        5,
+        "seed 001 sec. 3.4 push-bar door: kinesthetic positions, then haptic force input during replay",
+        function="record_push_bar",
+        env_kwargs=(("mechanism", "push_bar"),),
+    ),
+    TeacherInfo(
+        "door_push_bar_positional",
+        "force_envs/door_push_bar/positional-v0",
+        ENV_ID,
+        5,
+        "seed 001 sec. 3.4 push-bar door, phase 1 only: the kinesthetic positional demonstrations",
+        function="record_push_bar_positional",
+        env_kwargs=(("mechanism", "push_bar"),),
+    ),
+    TeacherInfo(
+        "door_lever_handle",
+        "force_envs/door_lever_handle/teacher-v0",
+        ENV_ID,
+        10,
+        "seed 003 sec. IV-A door lever handle: simultaneous kinesthetic pose and force demonstrations",
+        function="record_lever_handle",
+        env_kwargs=(("mechanism", "lever_handle"),),
+    ),
+)
 BETA_F = 3.0  # seed 001 sec. 2.2: robot force = 3 x haptic-device force
 K_RANGE = (150.0, 1000.0)  # N/m: seed 001 eq. 4's [k_min, k_max] (a WAM-like range)
 REPLAY_ROT_STIFFNESS = 30.0
@@ -270,6 +302,11 @@ def replay_with_haptic_input(
     return info
 
 
+def _push_bar_env(robot: str, env_kwargs: dict | None, control: str) -> gym.Env:
+    """A push-bar Door env at :data:`PUSH_BAR_HZ`: ``"kinesthetic"`` (phase 1) or ``"impedance"`` (the replay)."""
+    return teacher_env(ENV_ID, env_kwargs, control=control, robot=robot, control_hz=PUSH_BAR_HZ, mechanism="push_bar")
+
+
 def record_push_bar(
     robot: str,
     episodes: int,
@@ -278,24 +315,21 @@ def record_push_bar(
     position_demos: int = 5,
     params: DoorTeacherParams | None = None,
 ) -> Recording:
-    """The :mod:`demos.teachers` interface for ``door_push_bar`` (module docstring): ``position_demos`` kinesthetic
+    """The :mod:`demos.teaching` interface for ``door_push_bar`` (module docstring): ``position_demos`` kinesthetic
     demonstrations, then ``episodes`` recorded force demonstrations during replay."""
-    if episodes < 1 or position_demos < 2:
-        raise ValueError(f"need episodes >= 1 and position_demos >= 2, got {episodes} and {position_demos}")
+    at_least(1, episodes=episodes)
+    at_least(2, position_demos=position_demos)
     params = params or DoorTeacherParams()
-    kw = {"robot": robot, "control_hz": PUSH_BAR_HZ, "mechanism": "push_bar", **(env_kwargs or {})}
-    kin = gym.make(ENV_ID, control="kinesthetic", **kw)
-    rep = gym.make(ENV_ID, control="impedance", **kw)
-    successes: list[bool] = []
+    kin = _push_bar_env(robot, env_kwargs, "kinesthetic")
+    rep = _push_bar_env(robot, env_kwargs, "impedance")
 
-    def run(recording_env: gym.Env) -> None:
+    def demonstrations(recording_env: gym.Env) -> Iterator[bool]:
         teachings = [teach_push_bar(kin, seed + 10000 + j, params)[0] for j in range(position_demos)]
         profile = position_profile(teachings)
         for i in range(episodes):
-            info = replay_with_haptic_input(recording_env, profile, seed + i, params)
-            successes.append(bool(info.get("is_success", False)))
+            yield succeeded(replay_with_haptic_input(recording_env, profile, seed + i, params))
 
-    return Recording(run, rep, successes)
+    return recording(rep, demonstrations)
 
 
 # -- lever handle ----------------------------------------------------------------------------------------------
@@ -306,21 +340,18 @@ def record_push_bar_positional(
     env_kwargs: dict | None = None,
     params: DoorTeacherParams | None = None,
 ) -> Recording:
-    """The :mod:`demos.teachers` interface for ``door_push_bar_positional``: ``episodes`` phase-1 kinesthetic
+    """The :mod:`demos.teaching` interface for ``door_push_bar_positional``: ``episodes`` phase-1 kinesthetic
     demonstrations, demo j with seed ``seed + 10000 + j``: the ones :func:`record_push_bar` with the same seed builds
     its position profile from. A demo succeeds when the person opened the door."""
-    if episodes < 1:
-        raise ValueError(f"episodes must be >= 1, got {episodes}")
+    at_least(1, episodes=episodes)
     params = params or DoorTeacherParams()
-    kw = {"robot": robot, "control_hz": PUSH_BAR_HZ, "mechanism": "push_bar", **(env_kwargs or {})}
-    kin = gym.make(ENV_ID, control="kinesthetic", **kw)
-    successes: list[bool] = []
+    kin = _push_bar_env(robot, env_kwargs, "kinesthetic")
 
-    def run(recording_env: gym.Env) -> None:
+    def demonstrations(recording_env: gym.Env) -> Iterator[bool]:
         for j in range(episodes):
-            successes.append(bool(teach_push_bar(recording_env, seed + 10000 + j, params)[1]))
+            yield teach_push_bar(recording_env, seed + 10000 + j, params)[1]
 
-    return Recording(run, kin, successes)
+    return recording(kin, demonstrations)
 
 
 def lever_point(angle: float) -> np.ndarray:
@@ -375,18 +406,16 @@ def teach_lever_handle(env: gym.Env, seed: int, params: DoorTeacherParams) -> di
 def record_lever_handle(
     robot: str, episodes: int, seed: int, env_kwargs: dict | None = None, params: DoorTeacherParams | None = None
 ) -> Recording:
-    """The :mod:`demos.teachers` interface for ``door_lever_handle``: ``episodes`` kinesthetic demonstrations at
+    """The :mod:`demos.teaching` interface for ``door_lever_handle``: ``episodes`` kinesthetic demonstrations at
     100 Hz, episode i seeded ``seed + i``, recorded as they are taught."""
-    if episodes < 1:
-        raise ValueError(f"episodes must be >= 1, got {episodes}")
+    at_least(1, episodes=episodes)
     params = params or DoorTeacherParams()
-    kw = {"robot": robot, "control_hz": LEVER_HZ, "mechanism": "lever_handle", **(env_kwargs or {})}
-    kin = gym.make(ENV_ID, control="kinesthetic", **kw)
-    successes: list[bool] = []
+    kin = teacher_env(
+        ENV_ID, env_kwargs, control="kinesthetic", robot=robot, control_hz=LEVER_HZ, mechanism="lever_handle"
+    )
 
-    def run(recording_env: gym.Env) -> None:
+    def demonstrations(recording_env: gym.Env) -> Iterator[bool]:
         for i in range(episodes):
-            info = teach_lever_handle(recording_env, seed + i, params)
-            successes.append(bool(info.get("is_success", False)))
+            yield succeeded(teach_lever_handle(recording_env, seed + i, params))
 
-    return Recording(run, kin, successes)
+    return recording(kin, demonstrations)

@@ -32,18 +32,31 @@ and feel force only through the sensor.
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 
 import gymnasium as gym
 import numpy as np
 
 from demos.person import HandParams, Variability, hand_wrench, smooth_noise, speed_profile
-from demos.teachers import Recording
+from demos.teaching import Recording, TeacherInfo, at_least, recording, succeeded, teacher_env
 from force_envs.control.admittance import AdmittanceParams, TeachingController
 from force_envs.control.command import ImpedanceCommand, impedance_action
 from force_envs.sim.rotations import quat_to_mat
 from force_envs.tasks.glue import tool_quat
 
+ENV_ID = "force_envs/Glue-v0"
+#: This module's entries of :data:`demos.teachers.TEACHERS` and their place there (:mod:`demos.teaching`).
+ORDER = 5
+TEACHERS = (
+    TeacherInfo(
+        "glue",
+        "force_envs/glue/teacher-v0",
+        ENV_ID,
+        1,
+        "seed 002 gluing: one kinesthetic demonstration through the adaptive admittance controller",
+    ),
+)
 #: Teaching rate (Hz): seed 002 sec. 5 runs its controller and the UR's at 500 Hz.
 RATE_HZ = 500.0
 #: The stiff servo that tracks the admittance reference (N/m, N m/rad): 10x the dispenser mount.
@@ -217,17 +230,14 @@ def teach(
 
 
 def record(robot: str, episodes: int, seed: int, env_kwargs: dict | None = None) -> Recording:
-    """The :mod:`demos.teachers` interface: ``episodes`` single demonstrations (seed 002 teaches from one), episode
+    """The :mod:`demos.teaching` interface: ``episodes`` single demonstrations (seed 002 teaches from one), episode
     ``i`` with env seed ``seed + i`` and the person's variability drawn from the same seed."""
-    if episodes < 1:
-        raise ValueError(f"episodes must be >= 1, got {episodes}")
+    at_least(1, episodes=episodes)
     params = GlueTeacherParams()
-    env = gym.make("force_envs/Glue-v0", robot=robot, control="impedance", control_hz=RATE_HZ, **(env_kwargs or {}))
-    successes: list[bool] = []
+    env = teacher_env(ENV_ID, env_kwargs, robot=robot, control="impedance", control_hz=RATE_HZ)
 
-    def run(recording_env: gym.Env) -> None:
+    def demonstrations(recording_env: gym.Env) -> Iterator[bool]:
         for i in range(episodes):
-            info = teach(recording_env, np.random.default_rng(seed + i), params, seed=seed + i)
-            successes.append(bool(info.get("is_success", False)))
+            yield succeeded(teach(recording_env, np.random.default_rng(seed + i), params, seed=seed + i))
 
-    return Recording(run, env, successes)
+    return recording(env, demonstrations)

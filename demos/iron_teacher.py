@@ -37,17 +37,38 @@ needs (their spread), are a second dataset: ``record_demos.py --task iron_positi
 from __future__ import annotations
 
 import itertools
+from collections.abc import Iterator
 from dataclasses import dataclass
 
 import gymnasium as gym
 import numpy as np
 
 from demos.person import HandParams, Variability, hand_wrench, smooth_noise, speed_profile
-from demos.teachers import Recording
+from demos.teaching import Recording, TeacherInfo, at_least, recording, succeeded, teacher_env
 from force_envs.control.command import ImpedanceCommand, impedance_action
 from force_envs.stepping import step_until_done
 from force_envs.tasks.iron import IRON_QUAT, PATH_LENGTH, s_path
 
+ENV_ID = "force_envs/Iron-v0"
+#: This module's entries of :data:`demos.teachers.TEACHERS` and their place there (:mod:`demos.teaching`).
+ORDER = 4
+TEACHERS = (
+    TeacherInfo(
+        "iron",
+        "force_envs/iron/teacher-v0",
+        ENV_ID,
+        3,
+        "seed 001 secs. 3.2-3.3 ironing: 6 kinesthetic positional demos, then force demos during replay",
+    ),
+    TeacherInfo(
+        "iron_positional",
+        "force_envs/iron/positional-v0",
+        ENV_ID,
+        6,
+        "seed 001 sec. 3.1 ironing, phase 1 only: the 6 kinesthetic positional demonstrations",
+        function="record_positional",
+    ),
+)
 #: Teaching and replay rate (Hz); seed 001 gives none, we use the package's 125 Hz.
 RATE_HZ = 125.0
 N_POSITION_DEMOS = 6
@@ -221,10 +242,8 @@ def replay_actions(targets: np.ndarray, force: np.ndarray) -> np.ndarray:
 
 def _make(robot: str, env_kwargs: dict | None, control: str) -> gym.Env:
     """An Iron env at :data:`RATE_HZ`: ``"kinesthetic"`` (phase 1, up to :data:`TEACH_SECONDS`) or ``"impedance"``."""
-    kw = {"robot": robot, "control_hz": RATE_HZ, **(env_kwargs or {})}
-    if control == "kinesthetic":
-        kw["max_episode_seconds"] = TEACH_SECONDS
-    return gym.make("force_envs/Iron-v0", control=control, **kw)
+    teaching = {"max_episode_seconds": TEACH_SECONDS} if control == "kinesthetic" else {}
+    return teacher_env(ENV_ID, {**(env_kwargs or {}), **teaching}, control=control, robot=robot, control_hz=RATE_HZ)
 
 
 def record(
@@ -234,16 +253,14 @@ def record(
     env_kwargs: dict | None = None,
     params: IronTeacherParams | None = None,
 ) -> Recording:
-    """The :mod:`demos.teachers` interface: ``episodes`` phase-2 (force) demonstrations, each replaying the mean of
+    """The :mod:`demos.teaching` interface: ``episodes`` phase-2 (force) demonstrations, each replaying the mean of
     its own 6 phase-1 (positional) demonstrations (see the module docstring for seeds)."""
-    if episodes < 1:
-        raise ValueError(f"episodes must be >= 1, got {episodes}")
+    at_least(1, episodes=episodes)
     params = params or IronTeacherParams()
     kin = _make(robot, env_kwargs, "kinesthetic")
     rep = _make(robot, env_kwargs, "impedance")
-    successes: list[bool] = []
 
-    def run(recording_env: gym.Env) -> None:
+    def demonstrations(recording_env: gym.Env) -> Iterator[bool]:
         for i in range(episodes):
             s = seed + i
             strokes = [teach(kin, np.random.default_rng([s, j]), params, seed=s) for j in range(N_POSITION_DEMOS)]
@@ -253,10 +270,9 @@ def record(
             force = haptic_force(np.random.default_rng([s, N_POSITION_DEMOS]), params, velocity, pressing, dt)
             actions = replay_actions(targets, force)
             hold = itertools.chain(actions, itertools.repeat(actions[-1]))  # hold the last command until the end
-            _, info, _ = step_until_done(recording_env, hold)
-            successes.append(bool(info.get("is_success", False)))
+            yield succeeded(step_until_done(recording_env, hold)[1])
 
-    return Recording(run, rep, successes)
+    return recording(rep, demonstrations)
 
 
 def record_positional(
@@ -266,19 +282,17 @@ def record_positional(
     env_kwargs: dict | None = None,
     params: IronTeacherParams | None = None,
 ) -> Recording:
-    """The :mod:`demos.teachers` interface for ``iron_positional``: ``episodes`` phase-1 (kinesthetic positional)
+    """The :mod:`demos.teaching` interface for ``iron_positional``: ``episodes`` phase-1 (kinesthetic positional)
     demonstrations, demo j with env seed ``seed`` and person RNG ``[seed, j]``, so the 6 of the paper's protocol are
     the ones :func:`record`'s episode 0 replays. A demo succeeds when it ironed the S to its end (the task's
     ``progress`` >= 0.95; it presses only 3 N, so the garment is not pressed)."""
-    if episodes < 1:
-        raise ValueError(f"episodes must be >= 1, got {episodes}")
+    at_least(1, episodes=episodes)
     params = params or IronTeacherParams()
     kin = _make(robot, env_kwargs, "kinesthetic")
-    successes: list[bool] = []
 
-    def run(recording_env: gym.Env) -> None:
+    def demonstrations(recording_env: gym.Env) -> Iterator[bool]:
         for j in range(episodes):
             teach(recording_env, np.random.default_rng([seed, j]), params, seed=seed)
-            successes.append(recording_env.unwrapped.task.episode_metrics()["progress"] >= 0.95)
+            yield recording_env.unwrapped.task.episode_metrics()["progress"] >= 0.95
 
-    return Recording(run, kin, successes)
+    return recording(kin, demonstrations)

@@ -46,19 +46,31 @@ from the same seed, so a recording repeats bit for bit.
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from dataclasses import dataclass
 
 import gymnasium as gym
 import numpy as np
 
 from demos.person import Variability, smooth_noise
-from demos.teachers import Recording
+from demos.teaching import Recording, TeacherInfo, at_least, recording, succeeded, teacher_env
 from force_envs.control.command import ImpedanceCommand, impedance_action
 from force_envs.sim.rotations import IDENTITY, quat_mul, quat_to_mat, rotvec_to_quat
 
 #: Teaching rate (Hz): seed 000 sec. 4.2.1 samples M and omega at 125 Hz.
 RATE_HZ = 125.0
 ENV_ID = "force_envs/PegInHole-v0"
+#: This module's entries of :data:`demos.teachers.TEACHERS` and their place there (:mod:`demos.teaching`).
+ORDER = 1
+TEACHERS = (
+    TeacherInfo(
+        "peg_in_hole",
+        "force_envs/peg_in_hole/teacher-v0",
+        ENV_ID,
+        20,
+        "seed 000 sec. 4.2.1 peg-in-hole: spiral search, then torque-guided insertion by a person",
+    ),
+)
 #: The person sees the peg leave the hole (tip this far above the mouth or outside it, m): the search starts over
 #: from this far above.
 RETRY_HEIGHT, RETRY_LATERAL, RETRY_LIFT = 0.002, 0.001, 0.010
@@ -237,17 +249,14 @@ def record(
     program: RobotProgram | None = None,
     person: InsertionPerson | None = None,
 ) -> Recording:
-    """The :mod:`demos.teachers` interface: ``episodes`` demonstrations (seed 000: 20), episode ``i`` on env seed
+    """The :mod:`demos.teaching` interface: ``episodes`` demonstrations (seed 000: 20), episode ``i`` on env seed
     ``seed + i``, recorded at :data:`RATE_HZ` in impedance mode."""
-    if episodes < 1:
-        raise ValueError(f"episodes must be >= 1, got {episodes}")
+    at_least(1, episodes=episodes)
     program, person = program or RobotProgram(), person or InsertionPerson()
-    env = gym.make(ENV_ID, robot=robot, control="impedance", control_hz=RATE_HZ, **(env_kwargs or {}))
-    successes: list[bool] = []
+    env = teacher_env(ENV_ID, env_kwargs, robot=robot, control="impedance", control_hz=RATE_HZ)
 
-    def run(recording_env: gym.Env) -> None:
+    def demonstrations(recording_env: gym.Env) -> Iterator[bool]:
         for i in range(episodes):
-            info = demonstrate(recording_env, seed + i, program, person)
-            successes.append(bool(info.get("is_success", False)))
+            yield succeeded(demonstrate(recording_env, seed + i, program, person))
 
-    return Recording(run, env, successes)
+    return recording(env, demonstrations)

@@ -15,18 +15,31 @@ normal force at 125 Hz (seed 000 Fig. 8b). The replay episode is the demonstrati
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from dataclasses import dataclass
 
 import gymnasium as gym
 import numpy as np
 
 from demos.person import HandParams, Variability, hand_wrench, smooth_noise, speed_profile
-from demos.teachers import Recording
+from demos.teaching import Recording, TeacherInfo, at_least, recording, succeeded, teacher_env
 from force_envs.control.command import ImpedanceCommand, impedance_action
 from force_envs.sim.rotations import quat_to_mat
 from force_envs.stepping import step_until_done
 from force_envs.tasks.polish import sensed_normal_force, tool_quat
 
+ENV_ID = "force_envs/Polish-v0"
+#: This module's entries of :data:`demos.teachers.TEACHERS` and their place there (:mod:`demos.teaching`).
+ORDER = 0
+TEACHERS = (
+    TeacherInfo(
+        "polish",
+        "force_envs/polish/teacher-v0",
+        ENV_ID,
+        5,
+        "seed 000 sec. 4.1 polishing: kinesthetic teaching, replay recorded (episodes = demos per path)",
+    ),
+)
 #: Teaching and replay rate (Hz): seed 000 records at 125 Hz.
 RATE_HZ = 125.0
 #: Stiffness (N/m, N m/rad) of the replay servo: stiff, like the UR's position control in the paper. In series with
@@ -154,10 +167,9 @@ def replay_actions(teaching: Teaching, hold_steps: int = 190, overrun: float = 0
 
 
 def record(robot: str, episodes: int, seed: int, env_kwargs: dict | None = None, paths: int = 18) -> Recording:
-    """The :mod:`demos.teachers` interface: ``episodes`` demos on each of ``paths`` paths spread evenly over 360
+    """The :mod:`demos.teaching` interface: ``episodes`` demos on each of ``paths`` paths spread evenly over 360
     degrees from 0 (seed 000: 36 paths x 5 demos)."""
-    if paths < 1 or episodes < 1:
-        raise ValueError(f"paths and episodes must be >= 1, got {paths} and {episodes}")
+    at_least(1, paths=paths, episodes=episodes)
     return record_polish_demos(robot, list(np.arange(paths) * 360.0 / paths), episodes, seed, env_kwargs=env_kwargs)
 
 
@@ -174,18 +186,15 @@ def record_polish_demos(
     Demo j of path a uses env seed ``seed + 1000 * a_index + j`` and the teacher's variability from the same seed.
     """
     params = params or PolishTeacherParams()
-    kw = {"robot": robot, "control_hz": RATE_HZ, **(env_kwargs or {})}
-    kin = gym.make("force_envs/Polish-v0", control="kinesthetic", **kw)
-    rep = gym.make("force_envs/Polish-v0", control="impedance", **kw)
-    successes: list[bool] = []
+    kin = teacher_env(ENV_ID, env_kwargs, control="kinesthetic", robot=robot, control_hz=RATE_HZ)
+    rep = teacher_env(ENV_ID, env_kwargs, control="impedance", robot=robot, control_hz=RATE_HZ)
 
-    def run(recording_env: gym.Env) -> None:
+    def demonstrations(recording_env: gym.Env) -> Iterator[bool]:
         for ai, angle in enumerate(path_angles):
             for j in range(demos_per_path):
                 s = seed + 1000 * ai + j
                 taught = teach(kin, np.random.default_rng(s), params, seed=s, path_angle=angle)
                 recording_env.reset(seed=s, options={"path_angle": angle})
-                _, info, _ = step_until_done(recording_env, replay_actions(taught))
-                successes.append(bool(info.get("is_success", False)))
+                yield succeeded(step_until_done(recording_env, replay_actions(taught))[1])
 
-    return Recording(run, rep, successes)
+    return recording(rep, demonstrations)

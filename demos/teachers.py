@@ -1,133 +1,92 @@
-"""Which scripted-human teacher records which task, and the one interface every teacher module provides.
+"""Which scripted-human teacher records which task: :data:`TEACHERS`, gathered from the teacher modules.
 
-Each teacher module (``demos/<task>_teacher.py``) defines::
+Every module ``demos/<name>_teacher.py`` is a teacher module: it declares its own entries (``TEACHERS``, a tuple of
+:class:`TeacherInfo`) and its place among the others (``ORDER``), and provides the interface of
+:mod:`demos.teaching` (also the home of :class:`Recording` and :class:`TeacherInfo`, re-exported here). Adding a
+teacher is adding such a file: nothing here names one.
 
-    def record(robot: str, episodes: int, seed: int, env_kwargs: dict | None = None, **options) -> Recording
-
-(door's two mechanisms have ``record_push_bar`` and ``record_lever_handle``; :attr:`TeacherInfo.function`)
-
-``Recording.run(recording_env)`` runs the paper's demonstration protocol for ``episodes`` demonstrations (episode
-``i`` uses env seed ``seed + i`` unless the module documents otherwise), stepping ``recording_env`` (a wrapped
-``Recording.env``) through each demonstration that goes into the dataset, and appends each one's success (the
-task's own ``is_success`` at its end) to ``Recording.successes``. ``env_kwargs`` are extra ``gym.make`` keywords
-(task variants). ``force-envs record`` writes the recording to Minari; ``force-envs bench --task`` times it.
+:data:`TEACHERS` finds the modules by file name and imports them on its first use, not at ``import demos.teachers``.
 """
 
 from __future__ import annotations
 
+import dataclasses
+import functools
 import importlib
-from collections.abc import Callable
-from dataclasses import dataclass
-from typing import NamedTuple
+import importlib.util
+import itertools
+import pkgutil
+from collections.abc import Callable, Iterable, Iterator, Mapping
+from types import ModuleType
 
-import gymnasium as gym
+from demos.teaching import TEACHER_KEYWORDS, Recording, TeacherInfo, check_env_kwargs
 
-
-class Recording(NamedTuple):
-    """What a teacher's ``record`` returns (see the module docstring); unpacks as ``run, env, successes``."""
-
-    run: Callable[[gym.Env], None]
-    env: gym.Env
-    successes: list[bool]
+#: Teacher modules are ``demos/<name><SUFFIX>.py``.
+SUFFIX = "_teacher"
 
 
-@dataclass(frozen=True)
-class TeacherInfo:
-    """A task's teacher: its module, the Minari dataset id it records to, and the paper's number of demos."""
-
-    module: str
-    dataset_id: str
-    env_id: str
-    paper_episodes: int
-    description: str
-    function: str = "record"  # the module's record function
-    env_kwargs: tuple[tuple[str, object], ...] = ()  # the variant's gym.make keywords (hashable pairs)
+def teacher_modules() -> list[str]:
+    """The names of the teacher modules (``demos.<name>_teacher``), sorted, found by file name (none is imported)."""
+    locations = importlib.util.find_spec(__package__).submodule_search_locations
+    return [
+        f"{__package__}.{m.name}" for m in pkgutil.iter_modules(locations) if m.name.endswith(SUFFIX) and not m.ispkg
+    ]
 
 
-TEACHERS: dict[str, TeacherInfo] = {
-    "polish": TeacherInfo(
-        "demos.polish_teacher",
-        "force_envs/polish/teacher-v0",
-        "force_envs/Polish-v0",
-        5,
-        "seed 000 sec. 4.1 polishing: kinesthetic teaching, replay recorded (episodes = demos per path)",
-    ),
-    "peg_in_hole": TeacherInfo(
-        "demos.peg_teacher",
-        "force_envs/peg_in_hole/teacher-v0",
-        "force_envs/PegInHole-v0",
-        20,
-        "seed 000 sec. 4.2.1 peg-in-hole: spiral search, then torque-guided insertion by a person",
-    ),
-    "button": TeacherInfo(
-        "demos.button_teacher",
-        "force_envs/button/teacher-v0",
-        "force_envs/Button-v0",
-        4,
-        "seed 003 sec. IV-B push button: simultaneous kinesthetic pose and force demonstrations",
-    ),
-    "door_push_bar": TeacherInfo(
-        "demos.door_teacher",
-        "force_envs/door_push_bar/teacher-v0",
-        "force_envs/Door-v0",
-        5,
-        "seed 001 sec. 3.4 push-bar door: kinesthetic positions, then haptic force input during replay",
-        function="record_push_bar",
-        env_kwargs=(("mechanism", "push_bar"),),
-    ),
-    "door_push_bar_positional": TeacherInfo(
-        "demos.door_teacher",
-        "force_envs/door_push_bar/positional-v0",
-        "force_envs/Door-v0",
-        5,
-        "seed 001 sec. 3.4 push-bar door, phase 1 only: the kinesthetic positional demonstrations",
-        function="record_push_bar_positional",
-        env_kwargs=(("mechanism", "push_bar"),),
-    ),
-    "door_lever_handle": TeacherInfo(
-        "demos.door_teacher",
-        "force_envs/door_lever_handle/teacher-v0",
-        "force_envs/Door-v0",
-        10,
-        "seed 003 sec. IV-A door lever handle: simultaneous kinesthetic pose and force demonstrations",
-        function="record_lever_handle",
-        env_kwargs=(("mechanism", "lever_handle"),),
-    ),
-    "iron": TeacherInfo(
-        "demos.iron_teacher",
-        "force_envs/iron/teacher-v0",
-        "force_envs/Iron-v0",
-        3,
-        "seed 001 secs. 3.2-3.3 ironing: 6 kinesthetic positional demos, then force demos during replay",
-    ),
-    "iron_positional": TeacherInfo(
-        "demos.iron_teacher",
-        "force_envs/iron/positional-v0",
-        "force_envs/Iron-v0",
-        6,
-        "seed 001 sec. 3.1 ironing, phase 1 only: the 6 kinesthetic positional demonstrations",
-        function="record_positional",
-    ),
-    "glue": TeacherInfo(
-        "demos.glue_teacher",
-        "force_envs/glue/teacher-v0",
-        "force_envs/Glue-v0",
-        1,
-        "seed 002 gluing: one kinesthetic demonstration through the adaptive admittance controller",
-    ),
-    "box_pick": TeacherInfo(
-        "demos.box_pick_teacher",
-        "force_envs/box_pick/teacher-v0",
-        "force_envs/BoxPick-v0",
-        2,
-        "seed 004 sec. V box picking by touch: two demonstrations, gripper pedal",
-    ),
-}
+def _declared(module: ModuleType) -> tuple[int, str, tuple[TeacherInfo, ...]]:
+    """``(ORDER, name, TEACHERS)`` of teacher module ``module``; ``TypeError`` naming what it lacks."""
+    order, entries = getattr(module, "ORDER", None), getattr(module, "TEACHERS", None)
+    if not isinstance(order, int) or not isinstance(entries, tuple) or not entries:
+        raise TypeError(f"teacher module {module.__name__} must declare ORDER (an int) and TEACHERS (TeacherInfo, ...)")
+    for info in entries:
+        if not isinstance(info, TeacherInfo):
+            raise TypeError(f"{module.__name__}.TEACHERS holds {info!r}, not a TeacherInfo")
+        if not callable(getattr(module, info.function, None)):
+            raise TypeError(f"{module.__name__}.TEACHERS: {info.key!r} names {info.function}(), which it lacks")
+    return order, module.__name__, entries
 
 
-#: ``gym.make`` keywords a teacher sets itself (the robot is its argument; the paper's protocol fixes the action
-#: mode and rate; datasets hold only what a robot logs), so ``env_kwargs`` may not.
-TEACHER_KEYWORDS = frozenset({"robot", "control", "control_hz", "privileged"})
+def gather(modules: Iterable[ModuleType]) -> dict[str, TeacherInfo]:
+    """Key -> :class:`TeacherInfo` (its ``module`` filled in) of the teacher ``modules``, modules by ``ORDER``, each
+    module's entries in its own order; ``ValueError`` on an ``ORDER`` or a key declared twice."""
+    declared = sorted((_declared(module) for module in modules), key=lambda d: d[:2])
+    for (order, first, _), (next_order, second, _) in itertools.pairwise(declared):
+        if order == next_order:
+            raise ValueError(f"teacher modules {first} and {second} both declare ORDER = {order}")
+    found: dict[str, TeacherInfo] = {}
+    for _, module, entries in declared:
+        for info in entries:
+            if info.key in found:
+                raise ValueError(f"teacher key {info.key!r} is declared by {found[info.key].module} and {module}")
+            found[info.key] = dataclasses.replace(info, module=module)
+    return found
+
+
+@functools.cache
+def _load() -> dict[str, TeacherInfo]:
+    """:func:`gather` of every teacher module, imported now (once)."""
+    return gather(importlib.import_module(name) for name in teacher_modules())
+
+
+class _Teachers(Mapping[str, TeacherInfo]):
+    """The read-only mapping of :data:`TEACHERS`: loads the teacher modules on first access."""
+
+    def __getitem__(self, key: str) -> TeacherInfo:
+        return _load()[key]
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(_load())
+
+    def __len__(self) -> int:
+        return len(_load())
+
+    def __repr__(self) -> str:
+        return f"TEACHERS({_load()!r})"
+
+
+#: Teacher key -> :class:`TeacherInfo`, in the modules' ``ORDER`` (today: polish, peg_in_hole, button, door_push_bar,
+#: door_push_bar_positional, door_lever_handle, iron, iron_positional, glue, box_pick).
+TEACHERS: Mapping[str, TeacherInfo] = _Teachers()
 
 
 def record(task: str, robot: str, episodes: int, seed: int, env_kwargs: dict | None = None, **options) -> Recording:
@@ -139,12 +98,10 @@ def record(task: str, robot: str, episodes: int, seed: int, env_kwargs: dict | N
         raise ValueError(f"task must be one of {sorted(TEACHERS)}, got {task!r}")
     if env_kwargs is not None and not isinstance(env_kwargs, dict):
         raise TypeError(f"env_kwargs must be a dict of gym.make keywords, got {env_kwargs!r}")
-    fixed = sorted(set(env_kwargs or {}) & TEACHER_KEYWORDS)
-    if fixed:
-        raise ValueError(
-            f"env_kwargs must not set {fixed}: the {task} teacher sets {sorted(TEACHER_KEYWORDS)} itself "
-            "(robot is record()'s own argument)"
-        )
+    check_env_kwargs(env_kwargs, task)
     info = TEACHERS[task]
     fn: Callable[..., Recording] = getattr(importlib.import_module(info.module), info.function)
     return fn(robot, episodes, seed, env_kwargs={**dict(info.env_kwargs), **(env_kwargs or {})}, **options)
+
+
+__all__ = ["TEACHERS", "TEACHER_KEYWORDS", "Recording", "TeacherInfo", "gather", "record", "teacher_modules"]
