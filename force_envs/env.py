@@ -26,17 +26,18 @@ Action: see :mod:`force_envs.control.action_modes` (``control=`` keyword). When 
 command (seed 004's pedal: +1 open, -1 closed, see :meth:`Gripper.finger_target`); the gravity compensation of the
 wrench then includes the fingers' mass (they hang below the sensor). Without a gripper nothing changes.
 
-``info`` always has ``is_success``, ``physics_diverged``, ``ft_saturated`` and ``protective_stop``; the task's
-metrics are added when the episode ends (terminated or truncated), with ``energy`` (J): seed 000 eq. 10 with the
-joint mechanical power sum_i |tau_i qdot_i| standing in for U_i I_i, sampled once per control step (hinge joints;
-for the floating robot its free joint's generalised forces).
+``info`` always has ``is_success``, ``physics_diverged``, ``ft_saturated`` and ``protective_stop``; every step the
+task scores also has the task's reward terms, ``reward_<term>``, which sum to the reward (a diverged step is not
+scored: reward 0, no terms); the task's metrics are added when the episode ends (terminated or truncated), with
+``energy`` (J): seed 000 eq. 10 with the joint mechanical power sum_i |tau_i qdot_i| standing in for U_i I_i,
+sampled once per control step (hinge joints; for the floating robot its free joint's generalised forces).
 
 Faults (checked once per control step on arrays the step computes anyway):
 
 - ``ft_saturated``: a channel of the F/T sensor's raw sample reached its range (``ft_range``, default an ATI
   Mini45's, :data:`force_envs.ft_sensor.MINI45_RANGE`); the reading is clipped there, as a real sensor's is.
 - ``protective_stop``: the true external force on the tool (noise-free, unsaturated, the simulator's) exceeded the
-  task's :attr:`~force_envs.task.Task.max_contact_force`, as a real arm's protective stop does; the episode is
+  task's :attr:`~force_envs.tasks.base.Task.max_contact_force`, as a real arm's protective stop does; the episode is
   truncated. ``protective_stop=False`` disables it (the flag then stays ``False``).
 - ``physics_diverged``: MuJoCo raised a bad-qacc/qvel/qpos warning in any substep (it then resets the state
   silently), or the TCP left the plausible region before that: faster than :data:`MAX_TCP_SPEED` (m/s) or
@@ -46,11 +47,15 @@ Faults (checked once per control step on arrays the step computes anyway):
 
 MuJoCo's own warnings go to the ``logging`` logger ``"force_envs.mujoco"`` (not to a ``MUJOCO_LOG.TXT`` file in the
 working directory).
+
+Timing: set ``env.unwrapped.timing = StepTiming()`` (:mod:`force_envs.timing`) and each ``step()`` adds its wall time,
+and that of the ``mujoco.mj_step`` call inside it, to that object; ``None`` (the default) times nothing.
 """
 
 from __future__ import annotations
 
 import logging
+import time
 from typing import Any
 
 import gymnasium as gym
@@ -67,7 +72,8 @@ from force_envs.sim.robot import FLANGE, JACO_HOME, JointParams
 from force_envs.sim.rotations import CONJ, quat_mul
 from force_envs.sim.scene import TABLE_TOP_Z, build_scene, compile_scene
 from force_envs.sim.tool import FLANGE_TO_TOOL_QUAT, GRIPPER_FINGERS, TCP_SITE
-from force_envs.task import StepState, Task
+from force_envs.tasks.base import StepState, Task
+from force_envs.timing import StepTiming
 
 #: MuJoCo resets the simulation silently when one of these fires (docs/design.md); we end the episode with a flag.
 _DIVERGENCE = [
@@ -80,6 +86,28 @@ MAX_TCP_SPEED = 5.0  # m/s
 MAX_TCP_ANGULAR_SPEED = 30.0  # rad/s
 MAX_TCP_DISTANCE = 1.5  # m from the base origin
 MAX_TABLE_PENETRATION = 0.05  # m below the table top (the table is 4 cm thick)
+
+#: Control periods per time constant of the impedance set-point filter (:mod:`force_envs.control.impedance`): tau =
+#: dt / 4 (s). A new target is then 98 % (1 - e^-4) reached within the control period that commands it, so the
+#: servos track the commanded path with under 2 % of a step's lag, while the step is still spread over the period
+#: instead of landing as a jump (an unfiltered 5 cm jump gives a 14.7 N inertial transient, docs/design.md).
+SETPOINT_FILTER_PERIODS = 4.0
+
+# Start-pose inverse kinematics of the Jaco (ForceEnv._place_robot). The IK is local and restarts are cheap, so it
+# restarts from several seeds: the home pose with the last joint turned by each of IK_YAW_SEEDS (rad; a tool yaw near
+# 180 degrees is where a local IK stalls), then again in IK_ROUNDS - 1 more rounds with each joint j (1-6) perturbed
+# by IK_PERTURBATION * round * sin(j (k + IK_PHASE)) rad at restart k. IK_PHASE is an arbitrary offset that makes the
+# six perturbations differ from restart to restart without a random draw: a reset's start pose does not consume the
+# env's RNG (and changing any of these constants changes Jaco start poses, hence every recorded demonstration).
+IK_YAW_SEEDS = (0.0, np.pi, np.pi / 2, -np.pi / 2)  # rad
+IK_ROUNDS = 4  # 4 x 4 = 16 restarts; the rounds perturb by up to 0, 0.15, 0.30, 0.45 rad per joint
+IK_PERTURBATION = 0.15  # rad per round
+IK_PHASE = 1.3  # dimensionless
+#: IK residual (m, position error + 0.1 m/rad x orientation error, :func:`force_envs.sim.kinematics.solve_site_ik`)
+#: that ends the restarts: 0.1 mm, far below the tasks' start jitter (5-10 mm).
+IK_GOOD = 1e-4
+#: The largest IK residual (m) a start pose is accepted with; beyond it the pose counts as unreachable.
+IK_ACCEPT = 1e-3
 
 _LOG = logging.getLogger("force_envs.mujoco")
 
@@ -116,6 +144,13 @@ def _nan_metrics(info: dict[str, Any]) -> dict[str, float]:
     }
 
 
+def _ik_seed(k: int) -> np.ndarray:
+    """Jaco joint angles (6,) (rad) the start-pose IK begins restart ``k`` from (see :data:`IK_YAW_SEEDS`)."""
+    seed = np.asarray(JACO_HOME, dtype=float).copy()
+    seed[5] += IK_YAW_SEEDS[k % len(IK_YAW_SEEDS)]
+    return seed + IK_PERTURBATION * (k // len(IK_YAW_SEEDS)) * np.sin(np.arange(1, 7) * (k + IK_PHASE))
+
+
 def _box(shape: tuple[int, ...]) -> spaces.Box:
     return spaces.Box(-np.inf, np.inf, shape=shape, dtype=np.float64)
 
@@ -143,9 +178,13 @@ class ForceEnv(gym.Env):
         max_episode_seconds: override the task's episode length (s, > 0); ``None`` keeps the task's.
         render_mode: ``None`` or ``"rgb_array"`` (offscreen; set ``MUJOCO_GL=egl`` or ``osmesa`` headless).
         width, height, camera: render size (px) and camera name (``"front"`` or ``"side"``).
+
+    Attributes:
+        timing: ``None``, or a :class:`~force_envs.timing.StepTiming` that each :meth:`step` adds its wall time to.
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 25}
+    timing: StepTiming | None = None
 
     def __init__(
         self,
@@ -186,7 +225,7 @@ class ForceEnv(gym.Env):
         self.n_substeps = n_sub
         self.dt = n_sub * physics_dt
         self.metadata = {**self.metadata, "render_fps": int(round(1.0 / self.dt))}
-        add_impedance_actuators(spec, setpoint_tau=self.dt / 4.0)
+        add_impedance_actuators(spec, setpoint_tau=self.dt / SETPOINT_FILTER_PERIODS)
         self.model = compile_scene(spec)
         self.data = mujoco.MjData(self.model)
         task.bind(self.model)
@@ -289,17 +328,13 @@ class ForceEnv(gym.Env):
     def _place_robot(self, pos: np.ndarray, quat: np.ndarray) -> None:
         m, d = self.model, self.data
         if self._is_jaco:
-            # Seeds: the home pose with the last joint turned by 0, +-90 and 180 degrees (a tool yaw near 180 degrees
-            # is where a local IK stalls), then perturbations of them. The IK is local; restarts are cheap.
             residual = np.inf
-            for k in range(16):
-                seed = np.asarray(JACO_HOME, dtype=float).copy()
-                seed[5] += (0.0, np.pi, np.pi / 2, -np.pi / 2)[k % 4]
-                d.qpos[self._qadr] = seed + 0.15 * (k // 4) * np.sin(np.arange(1, 7) * (k + 1.3))
+            for k in range(IK_ROUNDS * len(IK_YAW_SEEDS)):
+                d.qpos[self._qadr] = _ik_seed(k)
                 residual = solve_site_ik(m, d, TCP_SITE, pos, quat, self._dofs)
-                if residual <= 1e-4:
+                if residual <= IK_GOOD:
                     break
-            if not residual <= 1e-3:  # NaN included
+            if not residual <= IK_ACCEPT:  # NaN included
                 raise RuntimeError(f"the Jaco cannot reach the task start pose {pos} (IK residual {residual:.4f})")
         else:
             # Free joint: flange pose such that the TCP lands on (pos, quat).
@@ -311,6 +346,8 @@ class ForceEnv(gym.Env):
             mujoco.mj_forward(m, d)
 
     def step(self, action):
+        timing = self.timing  # None unless someone times the env (force_envs.timing)
+        start = time.perf_counter() if timing is not None else 0.0
         if self._state is None:
             raise RuntimeError("call reset() before step()")
         a = np.asarray(action, dtype=np.float64)
@@ -328,7 +365,10 @@ class ForceEnv(gym.Env):
             self.controller.apply_hand_wrench(d, arm)
         if self.gripper is not None:
             d.ctrl[self._grip_ctrl] = self.gripper.finger_target(float(a[-1]))
-        mujoco.mj_step(m, d, nstep=self.n_substeps)
+        if timing is None:
+            mujoco.mj_step(m, d, nstep=self.n_substeps)
+        else:
+            timing.mj_step(m, d, self.n_substeps)
         self._steps += 1
         self.sensor.update(d, self.np_random)
         self._state = state = self._step_state()
@@ -350,7 +390,10 @@ class ForceEnv(gym.Env):
         info["physics_diverged"] = diverged
         info["ft_saturated"] = self.sensor.saturated
         info["protective_stop"] = stopped
-        return self._observation(), float(reward), bool(terminated), bool(truncated), info
+        obs = self._observation()
+        if timing is not None:
+            timing.add_step(start, self.dt)
+        return obs, float(reward), bool(terminated), bool(truncated), info
 
     def _divergence_count(self) -> int:
         w = self._warning_number  # a view into MjData (reading data.warning builds a wrapper each time)

@@ -29,6 +29,7 @@ from typing import Any
 import mujoco
 import numpy as np
 
+from force_envs.sim.sensors import sensor_slice
 from force_envs.sim.tool import FORCE_SENSOR, FT_SITE, TOOL_BODY, TORQUE_SENSOR
 
 #: Measuring range (N, N, N, N m, N m, N m) of an ATI Mini45 with SI-580-20 calibration (ATI's data sheet): +-580 N
@@ -85,10 +86,8 @@ class FTSensor:
         #: Whether the latest raw sample reached the range on any channel (it is then clipped there).
         self.saturated = False
         self._site = model.site(FT_SITE).id
-        fadr = model.sensor(FORCE_SENSOR).adr[0]
-        tadr = model.sensor(TORQUE_SENSOR).adr[0]
-        self._adr = np.r_[fadr : fadr + 3, tadr : tadr + 3]
-        self._force = slice(fadr, fadr + 3)
+        self._force = sensor_slice(model, FORCE_SENSOR, 3)
+        self._adr = np.r_[self._force, sensor_slice(model, TORQUE_SENSOR, 3)]  # (6,): one gather per sample
         self._std = np.asarray(noise.noise_std, dtype=float)
         self._bias_std = np.asarray(noise.bias_std, dtype=float)
         self._noisy = bool(np.any(self._std > 0))

@@ -160,3 +160,27 @@ def test_shaping_telescopes_so_lingering_earns_nothing(env):
     info = demonstrate(log, 0)
     assert info["is_success"]
     assert 9.9 < sum(log.rewards) <= 10.4
+
+
+def test_reward_terms_of_a_demonstration_follow_their_weights():
+    """The terms in ``info`` sum to the reward; a demonstration earns one click bonus and one success bonus of the
+    weights given, shaping within Phi's 0.4 and no force penalty; the weights change the reward, not the motion."""
+
+    class Terms(gym.Wrapper):
+        def step(self, action):
+            out = self.env.step(action)
+            terms = {k: v for k, v in out[4].items() if k.startswith("reward_")}
+            assert sum(terms.values()) == out[1]
+            self.rows.append((out[0]["tcp_pos"], terms))
+            return out
+
+    paths = []
+    for click, success in ((5.0, 5.0), (2.0, 1.0)):
+        log = Terms(_env(reward_click_weight=click, reward_success_weight=success))
+        log.rows = []
+        assert demonstrate(log, 0)["is_success"]
+        total = {k: sum(terms[k] for _, terms in log.rows) for k in log.rows[0][1]}
+        assert total["reward_click"] == click and total["reward_success"] == success
+        assert 0.0 < total["reward_shaping"] <= 0.4 and total["reward_force"] == 0.0
+        paths.append(np.array([pos for pos, _ in log.rows]))
+    np.testing.assert_array_equal(*paths)

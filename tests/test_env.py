@@ -10,6 +10,7 @@ from gymnasium.utils.env_checker import check_env
 import force_envs  # noqa: F401
 from force_envs.control.command import ImpedanceCommand, impedance_action
 from force_envs.sim.heightfield import Workpiece
+from force_envs.timing import StepTiming
 
 MODES = ("delta_pose", "variable_impedance", "impedance", "kinesthetic")
 DOWN = np.array([0.0, 1.0, 0.0, 0.0])  # tool z = world -z
@@ -205,3 +206,27 @@ def test_touching_the_path_end_does_not_complete_it():
     for _ in range(250):
         _, _, terminated, _, info = env.step(press)
     assert info["in_contact"] and not terminated and info["progress"] < 0.05
+
+
+def test_timing_hook_counts_steps_and_physics():
+    """``env.timing``: every step's wall time and the ``mj_step`` inside it; the figures are consistent."""
+    env = gym.make("force_envs/Polish-v0", robot="floating", control="delta_pose", control_hz=100.0)
+    base = env.unwrapped
+    assert base.timing is None
+    env.reset(seed=0)
+    env.step(env.action_space.sample())  # untimed
+    base.timing = timing = StepTiming()
+    with pytest.raises(ValueError, match="no step timed"):
+        timing.figures()
+    for _ in range(25):
+        env.step(env.action_space.sample())
+    base.timing = None
+    env.step(env.action_space.sample())  # untimed again: nothing added
+    assert timing.steps == 25
+    assert timing.sim_s == pytest.approx(25 * base.dt)
+    assert 0.0 < timing.physics_s < timing.env_s
+    figures = timing.figures()
+    assert figures["env_steps_per_s"] == pytest.approx(25 / timing.env_s)
+    assert figures["raw_sim_s_per_wall_s"] >= figures["sim_s_per_wall_s"] > 0.0
+    assert figures["ratio_env_to_raw"] == pytest.approx(timing.env_s / timing.physics_s)
+    assert figures["ratio_env_to_raw"] >= 1.0

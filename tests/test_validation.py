@@ -73,7 +73,7 @@ def test_bool_keywords_must_be_bools(keyword):
         ({"ft_noise": {"noise": 1}}, TypeError, r"unknown FTNoise field\(s\) \['noise'\]"),
         ({"ft_range": (580.0, 580.0, 0.0, 20.0, 20.0, 20.0)}, ValueError, "ft_range must be 6 positive"),
         ({"workpiece": "x"}, TypeError, "workpiece must be a force_envs.sim.heightfield.Workpiece"),
-        ({"wrokpiece": "x"}, TypeError, r"unknown keyword\(s\) \['wrokpiece'\].*task keywords: \['workpiece'\]"),
+        ({"wrokpiece": "x"}, TypeError, r"unknown keyword\(s\) \['wrokpiece'\].*task keywords: \[.*'workpiece'\]"),
     ],
 )
 def test_bad_env_keyword_is_a_clear_error(kwargs, error, match):

@@ -10,7 +10,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import mujoco
-import numpy as np
 
 
 @dataclass(frozen=True)
@@ -59,27 +58,3 @@ def set_contact(geom: mujoco.MjsGeom, profile: ContactProfile) -> mujoco.MjsGeom
     geom.contype = profile.contype
     geom.conaffinity = profile.conaffinity
     return geom
-
-
-def add_net_contact_sensor(spec: mujoco.MjSpec, name: str, subtree1: str, body2: str) -> None:
-    """A MuJoCo ``contact`` sensor giving the net contact wrench between a subtree and a body (ground truth).
-
-    Output (7 numbers): found (> 0 if in contact), net force (3, world frame, on ``body2`` from ``subtree1``... as
-    MuJoCo defines it: the normal points from the first to the second), centroid position (3, world).
-    Used for task metrics, never for observations: a robot only senses its F/T sensor.
-    """
-    sensor = spec.add_sensor(name=name, type=mujoco.mjtSensor.mjSENS_CONTACT)
-    sensor.objtype = mujoco.mjtObj.mjOBJ_XBODY
-    sensor.objname = subtree1
-    sensor.reftype = mujoco.mjtObj.mjOBJ_BODY
-    sensor.refname = body2
-    sensor.intprm[0] = 1 | 2 | 16  # data fields: found, force, pos
-    sensor.intprm[1] = 3  # reduce = netforce
-    sensor.intprm[2] = 1  # num
-
-
-def read_net_contact(data: mujoco.MjData, adr: int) -> tuple[bool, np.ndarray, np.ndarray]:
-    """(in contact, net contact force on ``subtree1`` (N, world), contact centroid (m)) of the sensor
-    :func:`add_net_contact_sensor` made, whose data start at ``sensordata[adr]``."""
-    raw = data.sensordata[adr : adr + 7]
-    return bool(raw[0] > 0), -raw[1:4], raw[4:7]

@@ -45,9 +45,14 @@ of the box to pick.
 
 Action: the base env's mode plus one trailing gripper command in [-1, 1] (+1 open, -1 closed; seed 004's pedal).
 
-Reward (per control step, dense, from hidden state): 0.1 * (1 - tanh(10 d_reach)) while the target is not picked,
-0.5 * (2 - tanh(10 d_place)) while it is, and 10 on the step of success; d_reach is the TCP-to-target-box distance
-(m), d_place the target's horizontal distance from the place location (m).
+Reward (per control step, dense, from hidden state), the sum of three terms, each also in ``info`` (keyword
+defaults in brackets; d_reach is the TCP-to-target-box distance (m), d_place the target's horizontal distance from
+the place location (m), g = ``reward_distance_gain`` (10 per m)):
+
+* ``reward_reach``: ``reward_reach_weight`` (0.1) x (1 - tanh(g d_reach)) while the target is not picked, else 0;
+* ``reward_place``: ``reward_place_weight`` (0.5) x (2 - tanh(g d_place)) while it is picked, else 0 (the offset 2
+  makes holding the box pay more per step than reaching it ever does, at the default weights);
+* ``reward_success``: +``reward_success_weight`` (10) on the step of success.
 
 Episode end: terminated on success; truncated at ``max_episode_seconds`` (40 s), on physics divergence or on a
 protective stop (the true force on the tool above ``max_contact_force`` = 150 N; the teacher peaks at 4 N).
@@ -62,6 +67,8 @@ episode end also ``picked_ever``, ``completion_time`` (s at success, NaN without
 box moved > 20 mm from its start or tipped > 10 degrees). Success (``is_success``): placed, the target's speed
 < 20 mm/s and no other box disturbed; all from the simulator's state (contact sensors, body poses), never from the
 F/T reading. Picking another box than the target is not success: seed 004's task picks the box its touches found.
+Every step's ``info`` also holds the reward terms ``reward_reach``, ``reward_place``, ``reward_success`` (their sum
+is the reward).
 
 Constructor keywords:
 
@@ -70,6 +77,8 @@ Constructor keywords:
   ``options={"arrangement": ...}`` overrides it for one episode.
 * ``box_mass`` (0.25): kg per box, in [0.1, 0.6].
 * ``placement_noise`` (0.004): m, see above; in [0, 0.01].
+* The reward's plain floats (see "Reward"): ``reward_reach_weight`` (0.1), ``reward_place_weight`` (0.5),
+  ``reward_success_weight`` (10.0), all >= 0, and ``reward_distance_gain`` (10.0 per m, > 0).
 
 Version history: v0 (this file) initial.
 """
@@ -92,12 +101,12 @@ from force_envs.sim.contact import (
     BIT_WORLD,
     VISUAL,
     ContactProfile,
-    add_net_contact_sensor,
     set_contact,
 )
 from force_envs.sim.rotations import frame_quat
+from force_envs.sim.sensors import NetContactSensors, add_net_contact_sensor
 from force_envs.sim.tool import TOOL_BODY, Gripper, Tool, ToolGeom
-from force_envs.task import StepState, Task
+from force_envs.tasks.base import StepState, Task, reward_sum
 
 NAMES = ("p11", "p12", "p21", "p22")
 BOX_HALF = 0.025
@@ -172,17 +181,31 @@ def target_of(arrangement: Sequence[str]) -> str:
 
 
 class BoxPickTask(Task):
-    """See the module docstring. Keywords: ``arrangement``, ``box_mass``, ``placement_noise``."""
+    """See the module docstring. Keywords: ``arrangement``, ``box_mass``, ``placement_noise``, the reward's
+    ``reward_*`` weights and gain."""
 
     tool = GRIPPER_TOOL
     max_episode_seconds = 40.0
     reset_options = ("arrangement",)
 
     def __init__(
-        self, arrangement: Sequence[str] | None = None, box_mass: float = 0.25, placement_noise: float = 0.004
+        self,
+        arrangement: Sequence[str] | None = None,
+        box_mass: float = 0.25,
+        placement_noise: float = 0.004,
+        reward_reach_weight: float = 0.1,
+        reward_place_weight: float = 0.5,
+        reward_success_weight: float = 10.0,
+        reward_distance_gain: float = 10.0,
     ) -> None:
         box_mass = check_real("box_mass", box_mass, 0.1, 0.6, unit="kg")
         placement_noise = check_real("placement_noise", placement_noise, 0.0, 0.01, unit="m")
+        self.reward_reach_weight = check_real("reward_reach_weight", reward_reach_weight, 0.0)
+        self.reward_place_weight = check_real("reward_place_weight", reward_place_weight, 0.0)
+        self.reward_success_weight = check_real("reward_success_weight", reward_success_weight, 0.0)
+        self.reward_distance_gain = check_real(
+            "reward_distance_gain", reward_distance_gain, 0.0, low_open=True, unit="per m"
+        )
         self.arrangement = None if arrangement is None else check_arrangement(arrangement)
         self.box_mass = box_mass
         self.placement_noise = placement_noise
@@ -228,8 +251,7 @@ class BoxPickTask(Task):
         joints = [model.joint(f"box_{n}").id for n in NAMES]
         self._qadr = np.array([model.jnt_qposadr[j] for j in joints])
         self._vadr = np.array([model.jnt_dofadr[j] for j in joints])
-        adr = [model.sensor(f"tool_{n}_contact").adr[0] for n in NAMES] + [model.sensor(WORLD_SENSOR).adr[0]]
-        self._touch_idx = np.asarray(adr)[:, None] + np.arange(4)  # found flag, net force (3,) per sensor
+        self._touch = NetContactSensors(model, [f"tool_{n}_contact" for n in NAMES] + [WORLD_SENSOR])
 
     # -- Task API --------------------------------------------------------------------------------------------
     def public_spaces(self) -> dict[str, spaces.Box]:
@@ -290,9 +312,7 @@ class BoxPickTask(Task):
     def _contacts(self, data: mujoco.MjData) -> tuple[np.ndarray, bool, float]:
         """(tool touches box i (4,), tool touches anything, sum over boxes and table of the net contact force
         magnitude (N)) from the contact sensors."""
-        raw = data.sensordata[self._touch_idx]
-        found = raw[:, 0] > 0
-        f = raw[:, 1:]
+        found, f = self._touch.read(data)
         return found[:4], bool(found.any()), float(np.sqrt((f * f).sum(axis=1)).sum())
 
     def _disturbed(self, data: mujoco.MjData) -> bool:
@@ -328,11 +348,14 @@ class BoxPickTask(Task):
             success = math.sqrt(vx * vx + vy * vy + vz * vz) < REST_SPEED and not self._disturbed(data)
         if success:
             self._success_time = state.time
+        gain = self.reward_distance_gain
         if picked:
-            reward = 0.5 * (2.0 - math.tanh(10.0 * d_place))
+            reach, place = 0.0, self.reward_place_weight * (2.0 - math.tanh(gain * d_place))
         else:
             px, py, pz = state.tcp_pos
-            reward = 0.1 * (1.0 - math.tanh(10.0 * math.sqrt((px - bx) ** 2 + (py - by) ** 2 + (pz - bz) ** 2)))
+            d_reach = math.sqrt((px - bx) ** 2 + (py - by) ** 2 + (pz - bz) ** 2)
+            reach, place = self.reward_reach_weight * (1.0 - math.tanh(gain * d_reach)), 0.0
+        terms = {"reward_reach": reach, "reward_place": place, "reward_success": self.reward_success_weight * success}
         info = {
             "is_success": success,
             "picked": picked,
@@ -343,8 +366,9 @@ class BoxPickTask(Task):
             "in_contact": bool(in_contact),
             "contact_force_true": force,
             "time": state.time,
+            **terms,
         }
-        return float(reward + 10.0 * success), success, info
+        return reward_sum(terms), success, info
 
     def episode_metrics(self) -> dict[str, Any]:
         return {

@@ -32,6 +32,12 @@ Keywords:
   (2 cm higher) ``-0.02``. Within +-0.04. Not observed: the public input stays the nominal button position (where
   the demonstrations were taught); the true height is ``priv_button_height``.
 * ``button`` (:class:`ButtonMechanism`, default :data:`BUTTON`): the button's force-travel curve.
+* Reward weights and thresholds (plain floats, see "Reward"; weights >= 0, each enters with the sign shown there):
+  ``reward_click_weight`` (5.0) paid at the first click and charged for each further one;
+  ``reward_success_weight`` (5.0) on the step the episode terminates; ``reward_force_weight`` (0.01, per N) on the
+  contact force above ``reward_force_limit`` (40.0 N, >= 0; the demonstrations press 20-30 N, seed 003 Fig. 8);
+  the shaping potential's ``reward_approach_weight`` (0.1) over ``reward_approach_distance`` (0.1 m, > 0),
+  ``reward_press_weight`` (0.2), ``reward_clicked_potential`` (0.3) and ``reward_retract_weight`` (0.1).
 
 Each reset the TCP starts 30 mm behind (-x) and 100 mm above the nominal button, pointing down, jittered uniformly
 by +-5 mm per axis from the env's RNG. ``reset(options={"reference": DemoReference})`` sets the demonstrations the
@@ -48,13 +54,21 @@ and with ``privileged=True``: ``priv_button_height`` (1,) true cap top height at
 (1,) current travel (m), ``priv_contact_force`` (1,) the true contact force on the tool (N), ``priv_pressed`` (1,)
 1 while pressed.
 
-Reward (per control step): +5 at the first click; +5 at the end (success held still); -5 for each further click;
--0.01 per N of contact force over 40 N; plus potential-based shaping (Ng et al. 1999), the change of
-Phi = 0.1 (1 - min(d / 0.1 m, 1)) + 0.2 min(travel / 3 mm, 1) before the first click (d the TCP's distance from the
-cap top), 0.3 after it while pressed, and 0.3 + 0.1 min(h / 30 mm, 1) once released (h the TCP height above the cap
-top). The shaping sums to Phi's change over the episode (at most 0.4), so it cannot be farmed and does not depend on
-the control rate: a per-step 0.1-0.2 after the release (this reward's first form) paid a residual RL agent more for
-hovering until the time limit (up to ~160) than for finishing (+5), and it learned to.
+Reward (per control step), the sum of four terms, each also in ``info`` (defaults in brackets):
+
+* ``reward_click``: +``reward_click_weight`` (5) at the first click, -``reward_click_weight`` for each further click;
+* ``reward_force``: -``reward_force_weight`` (0.01 per N) x the contact force over ``reward_force_limit`` (40 N);
+* ``reward_shaping``: potential-based shaping (Ng et al. 1999), the change of
+  Phi = w_a (1 - min(d / d_a, 1)) + w_p min(travel / 3 mm, 1) before the first click (d the TCP's distance from the
+  cap top; w_a = ``reward_approach_weight`` (0.1), d_a = ``reward_approach_distance`` (0.1 m), w_p =
+  ``reward_press_weight`` (0.2)), Phi_c = ``reward_clicked_potential`` (0.3) after it while pressed, and
+  Phi_c + w_r min(h / 30 mm, 1) once released (h the TCP height above the cap top, w_r = ``reward_retract_weight``
+  (0.1));
+* ``reward_success``: +``reward_success_weight`` (5) at the end (success held still).
+
+The shaping sums to Phi's change over the episode (at most 0.4 by default), so it cannot be farmed and does not
+depend on the control rate: a per-step 0.1-0.2 after the release (this reward's first form) paid a residual RL agent
+more for hovering until the time limit (up to ~160) than for finishing (+5), and it learned to.
 
 Episode end: terminated when successful with the pen held still (TCP speed below 0.02 m/s), so that demonstrations
 end where the person stopped, not on the retraction threshold (an average of demonstrations cut at 30 mm would end
@@ -66,7 +80,8 @@ tool is retracted: out of contact with the button and panel, TCP at least 30 mm 
 push, release and retraction of seed 003's demonstrations.
 
 Per-step ``info``: ``pressed``, ``clicks``, ``button_depth`` (travel, m), ``contact_force_true`` (N, net contact
-force of button and panel on the tool, from MuJoCo contact sensors), ``peak_force`` (N, so far).
+force of button and panel on the tool, from MuJoCo contact sensors), ``peak_force`` (N, so far), and the reward terms
+``reward_click``, ``reward_force``, ``reward_shaping``, ``reward_success`` (their sum is the reward).
 Metrics (``info`` at the episode end): ``clicks``, ``clicked``, ``click_time`` (s, NaN if none), ``peak_force``
 (N), ``max_depth`` (m), and against the reference (NaN without one) ``pos_rmse`` (m), ``rot_rmse_deg`` (deg),
 ``force_rmse_demo`` (N): seed 003 Table II's position, orientation and force RMSE, by time from the episode start
@@ -86,10 +101,11 @@ from gymnasium import spaces
 
 from force_envs.checks import check_real
 from force_envs.reference import DemoReference, ReproductionLog, reference_from_options
-from force_envs.sim.contact import RIGID_FIXTURE, VISUAL, ContactProfile, add_net_contact_sensor, set_contact
+from force_envs.sim.contact import RIGID_FIXTURE, VISUAL, ContactProfile, set_contact
 from force_envs.sim.rotations import frame_quat
+from force_envs.sim.sensors import NetContactSensor, add_net_contact_sensor
 from force_envs.sim.tool import TOOL_BODY, CompliantPad, Tool, ToolGeom, add_preloaded_slide
-from force_envs.task import StepState, Task
+from force_envs.tasks.base import StepState, Task, reward_sum
 
 PANEL_BODY = "button_panel"
 CAP_BODY = "button_cap"
@@ -110,7 +126,6 @@ START_OFFSET = (-0.03, 0.0, 0.10)
 START_JITTER = 0.005
 RETRACT_HEIGHT = 0.03  # m above the cap top that counts as retracted
 REST_SPEED = 0.02  # m/s: the retracted pen is held still below this speed, which ends the episode
-FORCE_LIMIT = 40.0  # N: contact force above which the reward penalises
 MAX_OFFSET = 0.04
 #: Tool pointing down (tool z = world -z), tool x along the base x axis.
 TOOL_QUAT = frame_quat(np.array([0.0, 0.0, -1.0]), np.array([1.0, 0.0, 0.0]))
@@ -215,18 +230,43 @@ BUTTON = ButtonMechanism()
 
 
 class ButtonTask(Task):
-    """See the module docstring. Keywords: ``button_offset`` (m), ``button`` (:class:`ButtonMechanism`)."""
+    """See the module docstring. Keywords: ``button_offset`` (m), ``button`` (:class:`ButtonMechanism`), the reward's
+    ``reward_*`` weights and thresholds."""
 
     tool = PEN
     reset_options = ("reference",)
     max_episode_seconds = 12.0
 
-    def __init__(self, button_offset: float = 0.0, button: ButtonMechanism = BUTTON) -> None:
+    def __init__(
+        self,
+        button_offset: float = 0.0,
+        button: ButtonMechanism = BUTTON,
+        reward_click_weight: float = 5.0,
+        reward_success_weight: float = 5.0,
+        reward_force_weight: float = 0.01,
+        reward_force_limit: float = 40.0,
+        reward_approach_weight: float = 0.1,
+        reward_approach_distance: float = 0.1,
+        reward_press_weight: float = 0.2,
+        reward_clicked_potential: float = 0.3,
+        reward_retract_weight: float = 0.1,
+    ) -> None:
         offset = check_real("button_offset", button_offset, -MAX_OFFSET, MAX_OFFSET, unit="m")
         if not isinstance(button, ButtonMechanism):
             raise ValueError(f"button must be a ButtonMechanism, got {type(button).__name__}")
         self.button_offset = offset
         self.button = button
+        self.reward_click_weight = check_real("reward_click_weight", reward_click_weight, 0.0)
+        self.reward_success_weight = check_real("reward_success_weight", reward_success_weight, 0.0)
+        self.reward_force_weight = check_real("reward_force_weight", reward_force_weight, 0.0, unit="per N")
+        self.reward_force_limit = check_real("reward_force_limit", reward_force_limit, 0.0, unit="N")
+        self.reward_approach_weight = check_real("reward_approach_weight", reward_approach_weight, 0.0)
+        self.reward_approach_distance = check_real(
+            "reward_approach_distance", reward_approach_distance, 0.0, low_open=True, unit="m"
+        )
+        self.reward_press_weight = check_real("reward_press_weight", reward_press_weight, 0.0)
+        self.reward_clicked_potential = check_real("reward_clicked_potential", reward_clicked_potential, 0.0)
+        self.reward_retract_weight = check_real("reward_retract_weight", reward_retract_weight, 0.0)
         self.nominal = np.array(BUTTON_POS)
         #: True top centre of the cap at rest (m): the nominal one moved along the pressing axis (world -z).
         self.cap_top = self.nominal - np.array([0.0, 0.0, offset])
@@ -303,8 +343,8 @@ class ButtonTask(Task):
         )
 
     def bind(self, model: mujoco.MjModel) -> None:
-        self._cap_adr = model.sensor(CAP_CONTACT).adr[0]
-        self._panel_adr = model.sensor(PANEL_CONTACT).adr[0]
+        self._cap = NetContactSensor(model, CAP_CONTACT)
+        self._panel = NetContactSensor(model, PANEL_CONTACT)
         self._qadr = model.jnt_qposadr[model.joint(BUTTON_JOINT).id]
         self._detent_ctrl = model.actuator_ctrladr[model.actuator(DETENT_ACTUATOR).id]
 
@@ -348,9 +388,8 @@ class ButtonTask(Task):
 
     def true_contact(self, data: mujoco.MjData) -> tuple[bool, np.ndarray]:
         """(in contact with button or panel, net contact force (3,) on the tool (N, world)) from the simulator."""
-        cap = data.sensordata[self._cap_adr : self._cap_adr + 4]
-        panel = data.sensordata[self._panel_adr : self._panel_adr + 4]
-        return bool(cap[0] > 0 or panel[0] > 0), -(cap[1:4] + panel[1:4])
+        cap, panel = self._cap, self._panel
+        return cap.in_contact(data) or panel.in_contact(data), cap.force(data) + panel.force(data)
 
     def after_step(self, state: StepState) -> tuple[float, bool, dict[str, Any]]:
         in_contact, force = self.true_contact(state.data)
@@ -359,7 +398,7 @@ class ButtonTask(Task):
         self.depth = depth = max(-float(state.data.qpos[self._qadr]), 0.0)
         self.max_depth = max(self.max_depth, depth)
         self.log.append(state.tcp_pos, state.tcp_quat, state.wrench_world[:3])
-        reward = self._update_clicks(depth, state.time) - 0.01 * max(f - FORCE_LIMIT, 0.0)
+        click = self._update_clicks(depth, state.time)
         height = float(state.tcp_pos[2] - self.cap_top[2])
         released = self.clicks >= 1 and not self.pressed
         self._success = success = self.clicks == 1 and released and not in_contact and height >= RETRACT_HEIGHT
@@ -367,7 +406,12 @@ class ButtonTask(Task):
         potential = self._potential_of(state.tcp_pos, depth, height, released)
         shaping = 0.0 if self._potential is None else potential - self._potential
         self._potential = potential
-        reward += shaping + 5.0 * terminated
+        terms = {
+            "reward_click": click,
+            "reward_force": -self.reward_force_weight * max(f - self.reward_force_limit, 0.0),
+            "reward_shaping": shaping,
+            "reward_success": self.reward_success_weight * terminated,
+        }
         info = {
             "is_success": success,
             "pressed": self.pressed,
@@ -375,18 +419,19 @@ class ButtonTask(Task):
             "button_depth": depth,
             "contact_force_true": f,
             "peak_force": self.peak_force,
+            **terms,
         }
-        return reward, terminated, info
+        return reward_sum(terms), terminated, info
 
     def _update_clicks(self, depth: float, time: float) -> float:
-        """Advance the pressed/released state (hysteresis) on the travel ``depth`` (m); the click reward."""
+        """Advance the pressed/released state (hysteresis) on the travel ``depth`` (m); the click reward term."""
         if not self.pressed and depth >= self.button.click_depth:
             self.pressed = True
             self.clicks += 1
             if self.clicks == 1:
                 self.click_time = time
-                return 5.0
-            return -5.0
+                return self.reward_click_weight
+            return -self.reward_click_weight
         if self.pressed and depth <= self.button.release_depth:
             self.pressed = False
         return 0.0
@@ -396,10 +441,12 @@ class ButtonTask(Task):
         once released after it."""
         if self.clicks == 0:
             d = float(np.linalg.norm(tcp_pos - self.cap_top))
-            return 0.1 * (1.0 - min(d / 0.1, 1.0)) + 0.2 * min(depth / self.button.click_depth, 1.0)
+            approach = self.reward_approach_weight * (1.0 - min(d / self.reward_approach_distance, 1.0))
+            return approach + self.reward_press_weight * min(depth / self.button.click_depth, 1.0)
         if released:
-            return 0.3 + 0.1 * min(max(height, 0.0) / RETRACT_HEIGHT, 1.0)
-        return 0.3
+            retract = min(max(height, 0.0) / RETRACT_HEIGHT, 1.0)
+            return self.reward_clicked_potential + self.reward_retract_weight * retract
+        return self.reward_clicked_potential
 
     def episode_metrics(self) -> dict[str, Any]:
         return {

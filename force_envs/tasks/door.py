@@ -56,14 +56,22 @@ fixed scene from the demonstrations without vision). With ``privileged=True``:
 Action: any of the env's modes (:mod:`force_envs.control.action_modes`), with ``delta_pose``'s ``max_lead`` raised
 to 35 mm (up to 52 N at its fixed 1500 N/m) so the default RL mode can press the bar.
 
-Keyword: ``mechanism`` (str, default ``"push_bar"``): ``"push_bar"`` (seed 001 sec. 3.4, Figs. 12-15) or
+Keywords: ``mechanism`` (str, default ``"push_bar"``): ``"push_bar"`` (seed 001 sec. 3.4, Figs. 12-15) or
 ``"lever_handle"`` (seed 003 sec. IV-A, Table I); anything else raises ``ValueError``. Both variants'
-demonstrations: :mod:`demos.door_teacher`.
+demonstrations: :mod:`demos.door_teacher`. The reward's plain floats (see "Reward"): ``reward_progress_weight``
+(10.0), ``reward_success_weight`` (10.0), ``reward_grasp_weight`` (0.1), all >= 0 (each enters with the sign
+shown), and ``reward_grasp_scale`` (0.1 m, > 0).
 
-Reward (dense, per control step): 10 x the gain of a progress potential (push_bar: bar angle / latch angle until
-unlatched, then 1 + door angle / 30 deg; lever_handle: lever angle / latch angle until unlatched, then 1 + how far
-the lever has returned toward rest) - 0.1 x min(distance of the TCP from the grasp point / 0.1 m, 1) before the
-latch is released, + 10 on the step the episode terminates (below). Terms use hidden state, as rewards may.
+Reward (dense, per control step), the sum of three terms, each also in ``info`` (keyword defaults in brackets):
+
+* ``reward_progress``: ``reward_progress_weight`` (10) x the gain of a progress potential (push_bar: bar angle /
+  latch angle until unlatched, then 1 + door angle / 30 deg; lever_handle: lever angle / latch angle until
+  unlatched, then 1 + how far the lever has returned toward rest);
+* ``reward_success``: +``reward_success_weight`` (10) on the step the episode terminates (below);
+* ``reward_grasp``: before the latch is first released, -``reward_grasp_weight`` (0.1) x min(distance of the TCP
+  from the grasp point / ``reward_grasp_scale`` (0.1 m), 1); 0 after.
+
+Terms use hidden state, as rewards may.
 
 Episode end: push_bar terminates when the door is open >= 30 deg ("open it wider"; success); lever_handle when the
 lever, once unlatched, is back below 5 deg (the handle was pulled down and let go; success is having unlatched it).
@@ -73,7 +81,8 @@ handle 21 N)).
 
 ``info`` per step: ``is_success``, ``contact_force_true`` (N: norm of the net contact force between the hand and the
 mechanism, from a simulator contact sensor, never from the F/T reading), ``in_contact``, ``mechanism_angle_deg``,
-``door_angle_deg``, ``unlatched``. Metrics at the episode end: ``mechanism_angle_max_deg``, ``door_angle_max_deg``,
+``door_angle_deg``, ``unlatched``, the reward terms ``reward_progress``, ``reward_success``, ``reward_grasp`` (their
+sum is the reward). Metrics at the episode end: ``mechanism_angle_max_deg``, ``door_angle_max_deg``,
 ``unlatched`` (the latch was released at some point), ``time_to_unlatch`` (s, NaN if never), ``peak_force`` and
 ``mean_force`` (N, true contact force; mean over in-contact steps), and seed 003 Table I's ``pos_rmse`` (m),
 ``rot_rmse_deg``, ``force_rmse_demo`` (N) against the demonstrations given as ``env.reset(options={"reference":
@@ -93,6 +102,7 @@ import mujoco
 import numpy as np
 from gymnasium import spaces
 
+from force_envs.checks import check_real
 from force_envs.control.action_modes import ModeLimits
 from force_envs.reference import DemoReference, ReproductionLog, reference_from_options
 from force_envs.sim.contact import (
@@ -101,12 +111,12 @@ from force_envs.sim.contact import (
     BIT_WORLD,
     RIGID_FIXTURE,
     ContactProfile,
-    add_net_contact_sensor,
     set_contact,
 )
 from force_envs.sim.rotations import frame_quat
+from force_envs.sim.sensors import NetContactSensor, add_net_contact_sensor
 from force_envs.sim.tool import TOOL_BODY, CompliantPad, Tool, ToolGeom
-from force_envs.task import StepState, Task
+from force_envs.tasks.base import StepState, Task, reward_sum
 
 MECHANISMS = ("push_bar", "lever_handle")
 
@@ -322,8 +332,8 @@ def _add_lever_handle(spec: mujoco.MjSpec) -> str:
 
 
 class DoorTask(Task):
-    """See the module docstring. Keyword: ``mechanism`` (``"push_bar"`` seed 001 sec. 3.4, default, or
-    ``"lever_handle"`` seed 003 sec. IV-A)."""
+    """See the module docstring. Keywords: ``mechanism`` (``"push_bar"`` seed 001 sec. 3.4, default, or
+    ``"lever_handle"`` seed 003 sec. IV-A), the reward's ``reward_*`` weights and scale."""
 
     tool = DOOR_HAND
     reset_options = ("reference",)
@@ -331,9 +341,20 @@ class DoorTask(Task):
     #: up to 33 N, and a default-mode agent should be able to press it.
     limits = ModeLimits(max_lead=0.035)
 
-    def __init__(self, mechanism: str = "push_bar") -> None:
+    def __init__(
+        self,
+        mechanism: str = "push_bar",
+        reward_progress_weight: float = 10.0,
+        reward_success_weight: float = 10.0,
+        reward_grasp_weight: float = 0.1,
+        reward_grasp_scale: float = 0.1,
+    ) -> None:
         if mechanism not in MECHANISMS:
             raise ValueError(f"mechanism must be one of {MECHANISMS}, got {mechanism!r}")
+        self.reward_progress_weight = check_real("reward_progress_weight", reward_progress_weight, 0.0)
+        self.reward_success_weight = check_real("reward_success_weight", reward_success_weight, 0.0)
+        self.reward_grasp_weight = check_real("reward_grasp_weight", reward_grasp_weight, 0.0)
+        self.reward_grasp_scale = check_real("reward_grasp_scale", reward_grasp_scale, 0.0, low_open=True, unit="m")
         self.mechanism = mechanism
         self.mech = PUSH_BAR if mechanism == "push_bar" else LEVER_HANDLE
         self.max_episode_seconds = self.mech.max_seconds
@@ -348,7 +369,7 @@ class DoorTask(Task):
         spec.sensor(CONTACT_SENSOR).reftype = mujoco.mjtObj.mjOBJ_XBODY  # the whole door with its bar
 
     def bind(self, model: mujoco.MjModel) -> None:
-        self._contact_adr = model.sensor(CONTACT_SENSOR).adr[0]
+        self._contact = NetContactSensor(model, CONTACT_SENSOR)
         joint = model.joint(self.mech.joint)
         self._mech_qadr = joint.qposadr[0]
         self._mech_jnt = joint.id
@@ -412,8 +433,8 @@ class DoorTask(Task):
 
     def true_contact(self, data: mujoco.MjData) -> tuple[bool, float]:
         """(in contact, norm of the net contact force between hand and mechanism (N)) from the simulator."""
-        raw = data.sensordata[self._contact_adr : self._contact_adr + 4]
-        return bool(raw[0] > 0), float(np.sqrt(raw[1] ** 2 + raw[2] ** 2 + raw[3] ** 2))
+        fx, fy, fz = self._contact.force(data)
+        return self._contact.in_contact(data), float(np.sqrt(fx**2 + fy**2 + fz**2))
 
     def _update_latch(self, data: mujoco.MjData, angle: float, door: float, t: float) -> None:
         released = angle >= self.mech.latch_angle
@@ -455,12 +476,12 @@ class DoorTask(Task):
         self.log.append(state.tcp_pos, state.tcp_quat, state.wrench_world[:3])
         done = self._done(angle, door)
         phi = self._potential(angle, door)
-        reward = 10.0 * (phi - self._phi) + 10.0 * done
+        terms = {
+            "reward_progress": self.reward_progress_weight * (phi - self._phi),
+            "reward_success": self.reward_success_weight * done,
+            "reward_grasp": 0.0 if self.unlatched_ever else self._grasp_term(state),
+        }
         self._phi = phi
-        if not self.unlatched_ever:
-            d = state.tcp_pos - data.site_xpos[self._grasp]
-            dist = float(np.sqrt(d @ d))
-            reward -= 0.1 * min(dist / 0.1, 1.0)
         info = {
             "is_success": self._success(done),
             "contact_force_true": force,
@@ -468,8 +489,15 @@ class DoorTask(Task):
             "mechanism_angle_deg": angle / DEG,
             "door_angle_deg": door / DEG,
             "unlatched": self.unlatched,
+            **terms,
         }
-        return reward, done, info
+        return reward_sum(terms), done, info
+
+    def _grasp_term(self, state: StepState) -> float:
+        """The (negative) reward term for the TCP's distance (m) from the grasp point."""
+        d = state.tcp_pos - state.data.site_xpos[self._grasp]
+        dist = float(np.sqrt(d @ d))
+        return -self.reward_grasp_weight * min(dist / self.reward_grasp_scale, 1.0)
 
     def _success(self, done: bool) -> bool:
         return bool(done) if self._latch is not None else self.unlatched_ever

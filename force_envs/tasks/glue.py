@@ -44,8 +44,13 @@ Observation: the base env's keys (see :mod:`force_envs.env`) plus the task's pub
 and with ``privileged=True``: ``priv_contact_force`` (1,) the true normal contact force (N),
 ``priv_workpiece_offset`` (2,) the workpiece offset (m), ``priv_glue_front`` (1,) the glued arc length (m).
 
-Reward (per control step, dense): 20 * (glue front gained / path length) + 0.1 * in_contact * (1 - min(|F_n - F_set|
-/ F_set, 1)) - 0.1 * min(path error / 5 mm, 1) - 1 * (tool touches a component); F_n the true normal contact force.
+Reward (per control step, dense), the sum of four terms, each also in ``info`` (keyword defaults in brackets):
+
+* ``reward_progress``: ``reward_progress_weight`` (20) x the glue front gained / path length;
+* ``reward_path``: -``reward_path_weight`` (0.1) x min(path error / ``reward_path_scale`` (5 mm), 1);
+* ``reward_component``: -``reward_component_weight`` (1) while the tool touches a component;
+* ``reward_force``: in contact, ``reward_force_weight`` (0.1) x (1 - min(|F_n - F_set| / F_set, 1)), F_n the true
+  normal contact force; 0 out of contact.
 
 Glue model: a constant-flow dispenser (:data:`GLUE_FLOW` = 10 mm^3/s) lays glue wherever the tip is in contact with
 the workpiece; glue within :data:`PATH_TOLERANCE` (2.5 mm) of the path lands on it, the rest is off the path. The
@@ -80,7 +85,9 @@ Success (``is_success``): terminated (path done and retracted), glue_coverage >=
 component touched.
 
 Keywords: ``workpiece`` (``"pcb"`` | ``"membrane"``, default ``"pcb"``): seed 002 Fig. 6 / Fig. 8;
-``process_force`` (N, default 5.0, in (0, 20]): seed 002 sec. 5.2 uses 5 N.
+``process_force`` (N, default 5.0, in (0, 20]): seed 002 sec. 5.2 uses 5 N; the reward's plain floats (see
+"Reward"): ``reward_progress_weight`` (20.0), ``reward_path_weight`` (0.1), ``reward_component_weight`` (1.0),
+``reward_force_weight`` (0.1), all >= 0 (each enters with the sign shown), and ``reward_path_scale`` (0.005 m, > 0).
 
 Teacher (``demos/glue_teacher.py``, seed 002's single kinesthetic demonstration through the adaptive admittance of
 :mod:`force_envs.control.admittance`, at 500 Hz), 50 seeded Jaco episodes each (measured 2026-12-12): pcb 50/50
@@ -112,15 +119,14 @@ from force_envs.sim.contact import (
     BIT_WORLD,
     RIGID_FIXTURE,
     ContactProfile,
-    add_net_contact_sensor,
-    read_net_contact,
     set_contact,
 )
 from force_envs.sim.heightfield import Workpiece
 from force_envs.sim.polyline import Polyline
 from force_envs.sim.rotations import frame_quat
+from force_envs.sim.sensors import NetContactSensor, add_net_contact_sensor
 from force_envs.sim.tool import TOOL_BODY, CompliantPad, Tool, ToolGeom
-from force_envs.task import StepState, Task
+from force_envs.tasks.base import StepState, Task, reward_sum
 
 N_WAYPOINTS = 32
 WORKPIECES = ("pcb", "membrane")
@@ -249,16 +255,31 @@ def tool_quat() -> np.ndarray:
 
 
 class GlueTask(Task):
-    """See the module docstring. Keywords: ``workpiece`` ("pcb" | "membrane"), ``process_force`` (N)."""
+    """See the module docstring. Keywords: ``workpiece`` ("pcb" | "membrane"), ``process_force`` (N), the reward's
+    ``reward_*`` weights and scale."""
 
     tool = GLUE_DISPENSER
     max_episode_seconds = 20.0
     reset_options = ("offset",)
 
-    def __init__(self, workpiece: str = "pcb", process_force: float = 5.0) -> None:
+    def __init__(
+        self,
+        workpiece: str = "pcb",
+        process_force: float = 5.0,
+        reward_progress_weight: float = 20.0,
+        reward_path_weight: float = 0.1,
+        reward_path_scale: float = 0.005,
+        reward_component_weight: float = 1.0,
+        reward_force_weight: float = 0.1,
+    ) -> None:
         if workpiece not in WORKPIECES:
             raise ValueError(f"workpiece must be one of {WORKPIECES}, got {workpiece!r}")
         self.process_force = check_real("process_force", process_force, 0.0, 20.0, low_open=True, unit="N")
+        self.reward_progress_weight = check_real("reward_progress_weight", reward_progress_weight, 0.0)
+        self.reward_path_weight = check_real("reward_path_weight", reward_path_weight, 0.0)
+        self.reward_path_scale = check_real("reward_path_scale", reward_path_scale, 0.0, low_open=True, unit="m")
+        self.reward_component_weight = check_real("reward_component_weight", reward_component_weight, 0.0)
+        self.reward_force_weight = check_real("reward_force_weight", reward_force_weight, 0.0)
         self.workpiece = workpiece
         self._vertices = PCB_PATH if workpiece == "pcb" else MEMBRANE_PATH
         self._table = MEMBRANE.table() if workpiece == "membrane" else None
@@ -300,8 +321,8 @@ class GlueTask(Task):
             set_contact(geom, GLUE_CONTACT)
 
     def bind(self, model: mujoco.MjModel) -> None:
-        self._contact_adr = model.sensor(CONTACT_SENSOR).adr[0]
-        self._component_adr = model.sensor(COMPONENT_SENSOR).adr[0] if self.workpiece == "pcb" else None
+        self._contact = NetContactSensor(model, CONTACT_SENSOR)
+        self._components = NetContactSensor(model, COMPONENT_SENSOR) if self.workpiece == "pcb" else None
         bodies = [WORKPIECE_BODY] + ([COMPONENTS_BODY] if self.workpiece == "pcb" else [])
         self._bodies = [model.body(b).id for b in bodies]
         self._body_pos0 = [model.body_pos[b].copy() for b in self._bodies]
@@ -337,7 +358,7 @@ class GlueTask(Task):
 
     def true_contact(self, data: mujoco.MjData) -> tuple[bool, np.ndarray, np.ndarray]:
         """(in contact, net contact force on the tool (N, world), contact centroid (m)) from the simulator."""
-        return read_net_contact(data, self._contact_adr)
+        return self._contact.read(data)
 
     def _normal_at(self, point: np.ndarray) -> np.ndarray:
         if self._table is None:
@@ -414,7 +435,7 @@ class GlueTask(Task):
         s, err = self.project(point)
         f_n = float(force @ self._normal_at(point)) if in_contact else 0.0
         self._f_n = f_n
-        touching_part = self._component_adr is not None and state.data.sensordata[self._component_adr] > 0
+        touching_part = self._components is not None and self._components.in_contact(state.data)
         self._component_steps += touching_part
         if in_contact and self._t_contact is None:
             self._t_contact = self._t
@@ -440,17 +461,26 @@ class GlueTask(Task):
                 self._err_max = max(self._err_max, err)
         end = self._points[-1]
         self._retracted = self._done_path and not in_contact and state.tcp_pos[2] >= end[2] + RETRACT_HEIGHT
-        reward = 20.0 * gained / self.length - 0.1 * min(err / 0.005, 1.0) - 1.0 * touching_part
-        if in_contact:
-            reward += 0.1 * (1.0 - min(abs(f_n - f_set) / f_set, 1.0))
+        terms = {
+            "reward_progress": self.reward_progress_weight * gained / self.length,
+            "reward_path": -self.reward_path_weight * min(err / self.reward_path_scale, 1.0),
+            "reward_component": -self.reward_component_weight * touching_part,
+            "reward_force": self._force_term(f_n) if in_contact else 0.0,
+        }
         terminated = self._retracted
         info = {
             "is_success": bool(terminated and self._succeeded(self.episode_metrics())),
             "contact_force_true": f_n,
             "in_contact": in_contact,
             "glue_front": self._front,
+            **terms,
         }
-        return reward, terminated, info
+        return reward_sum(terms), terminated, info
+
+    def _force_term(self, f_n: float) -> float:
+        """The reward for pressing the true normal force ``f_n`` (N) against the set process force."""
+        f_set = self.process_force
+        return self.reward_force_weight * (1.0 - min(abs(f_n - f_set) / f_set, 1.0))
 
     def _succeeded(self, m: dict[str, Any]) -> bool:
         f_set = self.process_force

@@ -52,8 +52,11 @@ garment top; the table top, 0, without a board), ``priv_contact_force`` (1,) the
 Action: any mode of :mod:`force_envs.control.action_modes`. Episode start: the iron 25-35 mm above the *nominal*
 garment height over the path start (+-5 mm in x and y), so the start pose does not reveal the board height.
 
-Reward (per control step): 10 * (pressed fraction gained; negative when wrinkling) + 5 * (progress gained)
-- 0.05 * min(path error / 20 mm, 1).
+Reward (per control step), the sum of three terms, each also in ``info`` (keyword defaults in brackets):
+
+* ``reward_pressed``: ``reward_pressed_weight`` (10) x the pressed fraction gained (negative when wrinkling);
+* ``reward_progress``: ``reward_progress_weight`` (5) x the progress gained;
+* ``reward_path``: -``reward_path_weight`` (0.05) x min(path error / ``reward_path_scale`` (20 mm), 1).
 
 Episode end: terminated when progress >= 0.99 (the S has been ironed to its end: progress is the ironed arc length /
 path length, advancing only in contact with the garment within 10 mm of the path and by at most 10 mm a step, so
@@ -67,7 +70,8 @@ of the TCP from the S path), ``path_error_max``, ``contact_fraction``, ``mean_fo
 :class:`force_envs.reference.DemoReference` given as ``reset(options={"reference": ref})`` (kept until another is
 given), ``force_rmse_demo`` (N, the RMSE against the demonstrated force profile), ``pos_rmse`` (m) and
 ``rot_rmse_deg``; NaN without one. Per step: ``contact_force_true``, ``in_contact``, ``pressed_fraction``,
-``progress``, ``path_error`` (now). Success (``is_success``): progress >= 0.95, pressed_fraction >=
+``progress``, ``path_error`` (now) and the reward terms ``reward_pressed``, ``reward_progress``, ``reward_path``
+(their sum is the reward). Success (``is_success``): progress >= 0.95, pressed_fraction >=
 :data:`PRESSED_MIN` (0.9) and path_error <= :data:`PATH_ERROR_MAX` (10 mm), all from the simulator's ground truth
 (contact sensor, TCP pose), never from the F/T reading a policy sees.
 
@@ -77,6 +81,9 @@ Keywords:
   (the board at the demonstrated height), ``-0.05`` (5 cm lower), ``None`` (no board and no garment: nothing to
   iron, the iron is held over the table 0.2 m below). Any number in [-0.10, 0.05] is accepted; others raise
   ``ValueError``.
+* The reward's plain floats (see "Reward"): ``reward_pressed_weight`` (10.0), ``reward_progress_weight`` (5.0),
+  ``reward_path_weight`` (0.05), all >= 0 (each enters with the sign shown), and ``reward_path_scale`` (0.02 m,
+  > 0).
 
 Fig. 7 (seed 001 sec. 3.2, eq. 10): hold the iron over the garment centre with the vertical reference fixed at the
 nominal garment height and feed forward the dynamic profile F3 = -A [1 + e^(-t/6) sin(pi t - pi/2)], A = 25 N
@@ -119,13 +126,13 @@ from force_envs.sim.contact import (
     BIT_WORLD,
     RIGID_FIXTURE,
     ContactProfile,
-    add_net_contact_sensor,
     set_contact,
 )
 from force_envs.sim.polyline import Polyline
 from force_envs.sim.scene import TABLE_TOP_Z
+from force_envs.sim.sensors import NetContactSensor, add_net_contact_sensor
 from force_envs.sim.tool import TCP_SITE, TOOL_BODY, CompliantPad, Tool, ToolGeom
-from force_envs.task import StepState, Task
+from force_envs.tasks.base import StepState, Task, reward_sum
 
 # -- scene ---------------------------------------------------------------------------------------------------------
 BOARD_TOP_Z = 0.20  # m, board top at table_offset = 0
@@ -253,15 +260,27 @@ def fig7_command(t: float, amplitude: float = EQ10_AMPLITUDE) -> ImpedanceComman
 
 
 class IronTask(Task):
-    """See the module docstring. Keyword: ``table_offset`` (m, default 0; ``None``: no board)."""
+    """See the module docstring. Keywords: ``table_offset`` (m, default 0; ``None``: no board), the reward's
+    ``reward_*`` weights and scale."""
 
     tool = IRON
     reset_options = ("reference",)
     max_episode_seconds = 20.0
 
-    def __init__(self, table_offset: float | None = 0.0) -> None:
+    def __init__(
+        self,
+        table_offset: float | None = 0.0,
+        reward_pressed_weight: float = 10.0,
+        reward_progress_weight: float = 5.0,
+        reward_path_weight: float = 0.05,
+        reward_path_scale: float = 0.02,
+    ) -> None:
         if table_offset is not None:
             table_offset = check_real("table_offset (or None: no board)", table_offset, *OFFSET_RANGE, unit="m")
+        self.reward_pressed_weight = check_real("reward_pressed_weight", reward_pressed_weight, 0.0)
+        self.reward_progress_weight = check_real("reward_progress_weight", reward_progress_weight, 0.0)
+        self.reward_path_weight = check_real("reward_path_weight", reward_path_weight, 0.0)
+        self.reward_path_scale = check_real("reward_path_scale", reward_path_scale, 0.0, low_open=True, unit="m")
         self.table_offset = table_offset
         self.has_board = table_offset is not None
         #: Actual height (m) of the surface below the iron: garment top, or the table without a board.
@@ -315,7 +334,7 @@ class IronTask(Task):
         add_net_contact_sensor(spec, CONTACT_SENSOR, subtree1=TOOL_BODY, body2=GARMENT_BODY)
 
     def bind(self, model: mujoco.MjModel) -> None:
-        self._contact_adr = model.sensor(CONTACT_SENSOR).adr[0]
+        self._contact = NetContactSensor(model, CONTACT_SENSOR)
         self._tcp = model.site(TCP_SITE).id
 
     # -- Task API --------------------------------------------------------------------------------------------
@@ -364,8 +383,9 @@ class IronTask(Task):
 
     def true_contact(self, data: mujoco.MjData) -> tuple[bool, float]:
         """(soleplate touches the garment, true normal force on the garment (N, >= 0)) from the simulator."""
-        raw = data.sensordata[self._contact_adr : self._contact_adr + 4]
-        return bool(raw[0] > 0), float(max(-raw[3], 0.0)) if raw[0] > 0 else 0.0
+        if not self._contact.in_contact(data):
+            return False, 0.0
+        return True, float(max(self._contact.force(data)[2], 0.0))
 
     def _press(self, state: StepState, tip: tuple[float, float], direction: float) -> None:
         """Press (``direction`` +1) or wrinkle (-1) the cells under the soleplate (unit ``tip`` direction, xy) by
@@ -406,7 +426,11 @@ class IronTask(Task):
                 self._n_back += 1
                 self._sum_back += force
         self._log.append(state.tcp_pos, state.tcp_quat, state.wrench_world[:3])
-        reward = 10.0 * (self._pressed_fraction - before) + 5.0 * gained - 0.05 * min(err / 0.02, 1.0)
+        terms = {
+            "reward_pressed": self.reward_pressed_weight * (self._pressed_fraction - before),
+            "reward_progress": self.reward_progress_weight * gained,
+            "reward_path": -self.reward_path_weight * min(err / self.reward_path_scale, 1.0),
+        }
         terminated = self._progress >= TERMINATE_PROGRESS
         info = {
             "is_success": self._success(),
@@ -415,8 +439,9 @@ class IronTask(Task):
             "pressed_fraction": self._pressed_fraction,
             "progress": self._progress,
             "path_error": err,
+            **terms,
         }
-        return reward, terminated, info
+        return reward_sum(terms), terminated, info
 
     def _mean_error(self) -> float:
         return self._sum_err / self._n if self._n else float("nan")

@@ -55,9 +55,15 @@ clearance (m).
 
 Action: see :mod:`force_envs.control.action_modes`.
 
-Reward (per control step): 10 * (gain in insertion progress, depth / 30 mm clipped to [0, 1]) - 0.05 * min(tip
-distance from the hole axis / 10 mm, 1) - 0.05 * max(|F| - 30 N, 0) / 30 N (excess true contact force), + 10 on
-success. Progress counts only while the tip is inside the hole radius.
+Reward (per control step), the sum of four terms, each also in ``info`` (keyword defaults in brackets):
+
+* ``reward_progress``: ``reward_progress_weight`` (10) x the gain in insertion progress (depth / 30 mm clipped to
+  [0, 1]; it counts only while the tip is inside the hole radius);
+* ``reward_lateral``: -``reward_lateral_weight`` (0.05) x min(tip distance from the hole axis /
+  ``reward_lateral_scale`` (10 mm), 1);
+* ``reward_force``: -``reward_force_weight`` (0.05) x max(|F| - F_lim, 0) / F_lim, the excess true contact force
+  over F_lim = ``reward_force_limit`` (30 N; the teacher peaks at 25 N);
+* ``reward_success``: +``reward_success_weight`` (10) on success.
 
 Episode end: terminated on success (the peg tip at least :data:`INSERTED_DEPTH` = 27 mm, 90 % of the depth, below
 the mouth along the hole axis and inside the hole); truncated at ``max_episode_seconds`` (30 s), on physics
@@ -65,14 +71,18 @@ divergence or on a protective stop (the true force on the tool above ``max_conta
 peaks at 25 N).
 
 ``info`` per step: ``is_success``, ``insertion_depth`` (m), ``tip_lateral`` (m, from the hole axis),
-``contact_force_true`` (N, norm of the net contact force between tool and block, MuJoCo contact sensor). At the
+``contact_force_true`` (N, norm of the net contact force between tool and block, MuJoCo contact sensor), the reward
+terms ``reward_progress``, ``reward_lateral``, ``reward_force``, ``reward_success`` (their sum is the reward). At the
 episode end (seed 000 Tables 2-3): ``success``, ``completion_time`` (s, time of success; the episode time if
 not), ``contact_force_mean``/``contact_force_std`` (N, true contact-force norm over the steps from the first
 contact), ``max_depth`` (m), and the env's ``energy`` (J, seed 000 eq. 10).
 
 Keywords: ``fit`` (above), ``clearance_scale`` (float > 0, default 4), ``position_error`` (m, in [0, 0.012], default
 0.006) and ``tilt_error`` (deg, in [0, 30], default 20): the half-widths of the uniform draws (seed 000 sec. 4.2.1's
-6 mm and 20 degrees). Bad values raise ``ValueError``.
+6 mm and 20 degrees); the reward's plain-float ``reward_progress_weight`` (10.0), ``reward_lateral_weight``
+(0.05), ``reward_lateral_scale`` (0.01 m), ``reward_force_weight`` (0.05), ``reward_force_limit`` (30.0 N) and
+``reward_success_weight`` (10.0) (see "Reward"; weights >= 0, each enters with the sign shown, the scale and the
+limit > 0). Bad values raise ``ValueError``.
 
 Version history: v0 (this file) initial.
 """
@@ -93,12 +103,12 @@ from force_envs.sim.contact import (
     BIT_WORLD,
     VISUAL,
     ContactProfile,
-    add_net_contact_sensor,
     set_contact,
 )
 from force_envs.sim.rotations import quat_mul, quat_to_mat, rotvec_to_quat
+from force_envs.sim.sensors import NetContactSensor, add_net_contact_sensor
 from force_envs.sim.tool import PAD_BODY, TOOL_BODY, CompliantPad, Tool, ToolGeom
-from force_envs.task import StepState, Task
+from force_envs.tasks.base import StepState, Task, reward_sum
 
 HOLE_DEPTH = 0.030
 HOLE_NOMINAL_POS = (0.45, 0.10, 0.10)
@@ -110,7 +120,6 @@ PEG_LENGTH = 0.060
 MOUNT_OFFSET = 0.050  # m: peg mount (pad body) below the sensor
 START_HEIGHT = 0.030  # m: the TCP starts this far above the nominal mouth
 INSERTED_DEPTH = 0.027
-FORCE_LIMIT = 30.0  # N: contact force above which the reward penalises
 BLOCK_BODY = "hole_block"
 CONTACT_SENSOR = "peg_block_contact"
 #: The peg points straight down, tool x along base x (half a turn about x).
@@ -202,12 +211,26 @@ class PegInHoleTask(Task):
         clearance_scale: float = 4.0,
         position_error: float = 0.006,
         tilt_error: float = 20.0,
+        reward_progress_weight: float = 10.0,
+        reward_lateral_weight: float = 0.05,
+        reward_lateral_scale: float = 0.01,
+        reward_force_weight: float = 0.05,
+        reward_force_limit: float = 30.0,
+        reward_success_weight: float = 10.0,
     ) -> None:
         if not isinstance(fit, str) or fit not in FITS:
             raise ValueError(f"fit must be one of {sorted(FITS)}, got {fit!r}")
         clearance_scale = check_real("clearance_scale", clearance_scale, 0.0, low_open=True)
         position_error = check_real("position_error", position_error, 0.0, 0.012, unit="m")
         tilt_error = check_real("tilt_error", tilt_error, 0.0, MAX_TILT_DEG, unit="deg")
+        self.reward_progress_weight = check_real("reward_progress_weight", reward_progress_weight, 0.0)
+        self.reward_lateral_weight = check_real("reward_lateral_weight", reward_lateral_weight, 0.0)
+        self.reward_lateral_scale = check_real(
+            "reward_lateral_scale", reward_lateral_scale, 0.0, low_open=True, unit="m"
+        )
+        self.reward_force_weight = check_real("reward_force_weight", reward_force_weight, 0.0)
+        self.reward_force_limit = check_real("reward_force_limit", reward_force_limit, 0.0, low_open=True, unit="N")
+        self.reward_success_weight = check_real("reward_success_weight", reward_success_weight, 0.0)
         self.fit_name = fit
         self.fit = FITS[fit]
         self.clearance = self.fit.mean_clearance * clearance_scale
@@ -260,7 +283,7 @@ class PegInHoleTask(Task):
         geom.priority = 1
 
     def bind(self, model: mujoco.MjModel) -> None:
-        self._contact_adr = model.sensor(CONTACT_SENSOR).adr[0]
+        self._contact = NetContactSensor(model, CONTACT_SENSOR)
         self._mocap = model.body_mocapid[model.body(BLOCK_BODY).id]
         self._pad = model.body(PAD_BODY).id
 
@@ -318,7 +341,7 @@ class PegInHoleTask(Task):
 
     def true_contact_force(self, data: mujoco.MjData) -> float:
         """Norm (N) of the net contact force between the tool and the block (simulator ground truth)."""
-        f = data.sensordata[self._contact_adr + 1 : self._contact_adr + 4]
+        f = self._contact.force(data)
         return float(np.sqrt(f @ f))
 
     def after_step(self, state: StepState) -> tuple[float, bool, dict[str, Any]]:
@@ -326,8 +349,14 @@ class PegInHoleTask(Task):
         force = self.true_contact_force(state.data)
         inside = lateral < self.hole_radius
         progress = min(max(depth, 0.0), HOLE_DEPTH) / HOLE_DEPTH if inside else 0.0
-        reward = 10.0 * (progress - self._progress) - 0.05 * min(lateral / 0.01, 1.0)
-        reward -= 0.05 * max(force - FORCE_LIMIT, 0.0) / FORCE_LIMIT
+        success = bool(depth >= INSERTED_DEPTH and inside)
+        limit = self.reward_force_limit
+        terms = {
+            "reward_progress": self.reward_progress_weight * (progress - self._progress),
+            "reward_lateral": -self.reward_lateral_weight * min(lateral / self.reward_lateral_scale, 1.0),
+            "reward_force": -self.reward_force_weight * max(force - limit, 0.0) / limit,
+            "reward_success": self.reward_success_weight * success,
+        }
         self._progress = progress
         self._depth = depth
         self._max_depth = max(self._max_depth, depth)
@@ -336,9 +365,7 @@ class PegInHoleTask(Task):
             self._n += 1
             self._f_sum += force
             self._f_sq += force * force
-        success = bool(depth >= INSERTED_DEPTH and inside)
         if success:
-            reward += 10.0
             self._success_time = state.time
         self._time = state.time
         info = {
@@ -346,8 +373,9 @@ class PegInHoleTask(Task):
             "insertion_depth": depth,
             "tip_lateral": lateral,
             "contact_force_true": force,
+            **terms,
         }
-        return reward, success, info
+        return reward_sum(terms), success, info
 
     def episode_metrics(self) -> dict[str, Any]:
         mean = self._f_sum / self._n if self._n else 0.0

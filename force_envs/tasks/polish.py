@@ -24,8 +24,14 @@ Observation: the base env's keys (see :mod:`force_envs.env`) plus
 and with ``privileged=True``: ``priv_force_target`` (1,) F* at the contact point (N), ``priv_contact_force`` (1,)
 the true normal contact force (N), ``priv_path_angle`` (1,) the path angle (deg).
 
-Reward (per control step, dense): 20 * (progress gained) + 0.1 * in_contact * (1 - min(|F_n - F*| / 3 N, 1))
-- 0.1 * min(path error / 10 mm, 1), with F_n the true normal contact force. Terms use hidden state, as rewards may.
+Reward (per control step, dense), the sum of three terms, each also in ``info`` (keyword defaults in brackets):
+
+* ``reward_progress``: ``reward_progress_weight`` (20) x the progress gained (a fraction of the path);
+* ``reward_path``: -``reward_path_weight`` (0.1) x min(path error / ``reward_path_scale`` (0.01 m), 1);
+* ``reward_force``: in contact, ``reward_force_weight`` (0.1) x (1 - min(|F_n - F*| / ``reward_force_scale``
+  (3 N), 1)), with F_n the true normal contact force; 0 out of contact.
+
+Terms use hidden state, as rewards may.
 
 Episode end: terminated when progress >= 0.98 (the pad has polished to the end of the path); truncated at
 ``max_episode_seconds`` (12 s), on physics divergence or on a protective stop (the true force on the tool above
@@ -39,6 +45,12 @@ touching the end of the path does not complete it); ``contact_fraction``; ``mean
 Success (``is_success``): progress >= 0.95 and force_in_band >= 0.8. All from the simulator's true contact
 force (``contact_force_true`` per step), never from the F/T reading a policy sees.
 
+Keywords: ``workpiece`` (a :class:`~force_envs.sim.heightfield.Workpiece`, default :data:`WORKPIECE`, seed 000
+Fig. 6's kind of curved part) and the reward's plain-float weights and scales above: ``reward_progress_weight``
+(20.0), ``reward_path_weight`` (0.1), ``reward_path_scale`` (0.01 m), ``reward_force_weight`` (0.1),
+``reward_force_scale`` (3.0 N); weights >= 0 (each enters with the sign shown), scales > 0. Bad values raise
+``ValueError`` (``TypeError`` for a non-number).
+
 Version history: v0 (this file) initial.
 """
 
@@ -51,12 +63,12 @@ import numpy as np
 from gymnasium import spaces
 
 from force_envs.checks import check_real
-from force_envs.sim.contact import add_net_contact_sensor, read_net_contact
 from force_envs.sim.heightfield import Workpiece
 from force_envs.sim.polyline import Polyline
 from force_envs.sim.rotations import frame_quat
+from force_envs.sim.sensors import NetContactSensor, add_net_contact_sensor
 from force_envs.sim.tool import POLISHING_HEAD, TOOL_BODY
-from force_envs.task import StepState, Task
+from force_envs.tasks.base import StepState, Task, reward_sum
 
 N_WAYPOINTS = 32
 PATH_R0, PATH_R1 = 0.015, 0.17
@@ -115,16 +127,30 @@ def sensed_normal_force(wrench_world: np.ndarray, normal: np.ndarray) -> float:
 
 
 class PolishTask(Task):
-    """See the module docstring. Keywords: ``workpiece`` (a :class:`Workpiece`, default the seed-000-like one)."""
+    """See the module docstring. Keywords: ``workpiece`` (a :class:`Workpiece`, default the seed-000-like one), the
+    reward's ``reward_*`` weights and scales."""
 
     tool = POLISHING_HEAD
     max_episode_seconds = 12.0
     reset_options = ("path_angle",)
 
-    def __init__(self, workpiece: Workpiece = WORKPIECE) -> None:
+    def __init__(
+        self,
+        workpiece: Workpiece = WORKPIECE,
+        reward_progress_weight: float = 20.0,
+        reward_path_weight: float = 0.1,
+        reward_path_scale: float = 0.01,
+        reward_force_weight: float = 0.1,
+        reward_force_scale: float = 3.0,
+    ) -> None:
         if not isinstance(workpiece, Workpiece):
             raise TypeError(f"workpiece must be a force_envs.sim.heightfield.Workpiece, got {workpiece!r}")
         self.workpiece = workpiece
+        self.reward_progress_weight = check_real("reward_progress_weight", reward_progress_weight, 0.0)
+        self.reward_path_weight = check_real("reward_path_weight", reward_path_weight, 0.0)
+        self.reward_path_scale = check_real("reward_path_scale", reward_path_scale, 0.0, low_open=True, unit="m")
+        self.reward_force_weight = check_real("reward_force_weight", reward_force_weight, 0.0)
+        self.reward_force_scale = check_real("reward_force_scale", reward_force_scale, 0.0, low_open=True, unit="N")
         self._surface = workpiece.table()
         self.path_angle = 0.0
         self._points = np.zeros((N_WAYPOINTS, 3))
@@ -136,7 +162,7 @@ class PolishTask(Task):
         add_net_contact_sensor(spec, CONTACT_SENSOR, subtree1=TOOL_BODY, body2=WORKPIECE_BODY)
 
     def bind(self, model: mujoco.MjModel) -> None:
-        self._contact_adr = model.sensor(CONTACT_SENSOR).adr[0]
+        self._contact = NetContactSensor(model, CONTACT_SENSOR)
 
     # -- paths -----------------------------------------------------------------------------------------------
     def path(self, angle_deg: float, n: int = N_WAYPOINTS) -> tuple[np.ndarray, np.ndarray]:
@@ -201,7 +227,7 @@ class PolishTask(Task):
 
     def true_contact(self, data: mujoco.MjData) -> tuple[bool, np.ndarray, np.ndarray]:
         """(in contact, net contact force on the tool (N, world), contact centroid (m)) from the simulator."""
-        return read_net_contact(data, self._contact_adr)
+        return self._contact.read(data)
 
     def after_step(self, state: StepState) -> tuple[float, bool, dict[str, Any]]:
         in_contact, force, centroid = self.true_contact(state.data)
@@ -224,18 +250,25 @@ class PolishTask(Task):
             self._log.append((f_n, f_star, err, in_contact))
             self._n_in_band += abs(f_n - f_star) <= FORCE_BAND
         self._last = (f_n, f_star, err, in_contact)
-        reward = 20.0 * gained - 0.1 * min(err / 0.01, 1.0)
-        if in_contact:
-            reward += 0.1 * (1.0 - min(abs(f_n - f_star) / 3.0, 1.0))
         terminated = self._progress >= 0.98
+        terms = {
+            "reward_progress": self.reward_progress_weight * gained,
+            "reward_path": -self.reward_path_weight * min(err / self.reward_path_scale, 1.0),
+            "reward_force": self._force_term(f_n, f_star) if in_contact else 0.0,
+        }
         info = {
             "is_success": bool(terminated and self._in_band() >= 0.8),
             "contact_force_true": f_n,
             "force_target": f_star,
             "in_contact": in_contact,
             "progress": self._progress,
+            **terms,
         }
-        return reward, terminated, info
+        return reward_sum(terms), terminated, info
+
+    def _force_term(self, f_n: float, f_star: float) -> float:
+        """The reward for pressing the true normal force ``f_n`` (N) where the worker presses ``f_star`` (N)."""
+        return self.reward_force_weight * (1.0 - min(abs(f_n - f_star) / self.reward_force_scale, 1.0))
 
     def _in_band(self) -> float:
         return self._n_in_band / len(self._log) if self._log else 0.0

@@ -7,6 +7,7 @@ privileged observations, its reward, termination and metrics, and nothing else.
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
+from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
@@ -95,8 +96,24 @@ class Task(ABC):
 
     @abstractmethod
     def after_step(self, state: StepState) -> tuple[float, bool, dict[str, Any]]:
-        """Score the control step the env just ran: (reward, terminated, per-step info including ``is_success``)."""
+        """Score the control step the env just ran: (reward, terminated, per-step info including ``is_success``
+        and each reward term as ``reward_<term>``, see :func:`reward_sum`)."""
 
     @abstractmethod
     def episode_metrics(self) -> dict[str, Any]:
         """The task's metrics over the episode so far (added to ``info`` when the episode ends)."""
+
+
+def reward_sum(terms: Mapping[str, float]) -> float:
+    """The step reward from its terms, which the task also puts into ``info`` under their keys ``reward_<term>``
+    (Gymnasium's v5 convention, as ``reacher_v5``).
+
+    The terms are added left to right in ``terms``' order, starting from the first. A task lists them in the order
+    its reward formula adds them (a subtracted penalty as a negative term: ``a - b`` is ``a + (-b)`` exactly), so its
+    reward keeps its floating-point operations, and ``sum(terms.values()) == reward`` holds exactly.
+    """
+    values = iter(terms.values())
+    total = next(values)
+    for value in values:
+        total = total + value
+    return float(total)
