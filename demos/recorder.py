@@ -44,6 +44,7 @@ import numpy as np
 from demos.provenance import physics_versions
 from force_envs import TASKS, ForceEnv
 from force_envs.control.action_modes import DeltaPose, VariableImpedance
+from force_envs.control.command import IMPEDANCE_LAYOUT
 
 
 class RobotLogWrapper(gym.Wrapper):
@@ -52,11 +53,13 @@ class RobotLogWrapper(gym.Wrapper):
     def __init__(self, env: gym.Env) -> None:
         super().__init__(env)
         base = env.unwrapped
-        if getattr(base, "privileged", False):
+        if not isinstance(base, ForceEnv):
+            raise TypeError(f"RobotLogWrapper records force_envs envs (ForceEnv), got {type(base).__name__}")
+        if base.privileged:
             raise ValueError("record demonstrations with privileged=False: datasets hold only what a robot logs")
         self._delta = DeltaPose(base.dt, base.mode.limits)
         self._vices = VariableImpedance(base.dt, base.mode.limits)
-        self._gripper = getattr(base, "gripper", None) is not None
+        self._gripper = base.gripper is not None
 
     def _info(self, success: bool, delta: np.ndarray, vices: np.ndarray, pedal: float = 1.0) -> dict:
         extra = [pedal] if self._gripper else []
@@ -90,7 +93,8 @@ class RobotLogWrapper(gym.Wrapper):
         arm = a[:-1] if self._gripper else a
         limits = self.env.unwrapped.mode.limits
         default = (np.full(3, limits.stiffness_pos), np.full(3, limits.stiffness_rot))
-        k_pos, k_rot = (arm[7:10], arm[14:17]) if arm.shape == (24,) else default
+        at = IMPEDANCE_LAYOUT
+        k_pos, k_rot = (arm[at.stiffness_pos], arm[at.stiffness_rot]) if arm.shape == (at.size,) else default
         vices = np.concatenate([delta, self._vices.normalise(k_pos, k_rot)])
         self._prev = target
         pedal = float(np.clip(a[-1], -1.0, 1.0)) if self._gripper else 1.0

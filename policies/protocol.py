@@ -21,12 +21,15 @@ from __future__ import annotations
 
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
-from typing import Any, Protocol, runtime_checkable
+from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
 
 import gymnasium as gym
 import numpy as np
 
 from force_envs.stepping import step_until_done
+
+if TYPE_CHECKING:
+    from stable_baselines3.common.type_aliases import PolicyPredictor
 
 Observation = Mapping[str, np.ndarray]
 
@@ -80,7 +83,7 @@ class Episode:
 
 def rollout(
     env: gym.Env,
-    policy: TaskPolicy,
+    policy: TaskPolicy | PolicyPredictor,
     seed: int | None = None,
     options: Mapping[str, Any] | None = None,
     on_step: Callable[[Observation, dict[str, Any]], Any] | None = None,
@@ -90,10 +93,10 @@ def rollout(
     The policy sees :func:`public_observation` of each observation; ``on_step(obs, info)`` (optional) sees the
     full observation and info after every step, for metrics the experiment computes (the policy never does).
     The loop ends on ``terminated or truncated``. Any SB3 ``PolicyPredictor`` (e.g. a trained ``SAC``) runs too:
-    ``reset`` is called only where the policy has one.
+    ``reset(seed)`` is called on a :class:`TaskPolicy` only (a predictor has none).
     """
     obs, _ = env.reset(seed=seed, options=None if options is None else dict(options))
-    if callable(getattr(policy, "reset", None)):
+    if isinstance(policy, TaskPolicy):
         policy.reset(seed)
     trace: list[Any] = []
     state: Any = None

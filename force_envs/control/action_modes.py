@@ -32,7 +32,7 @@ from dataclasses import dataclass
 import numpy as np
 from gymnasium import spaces
 
-from force_envs.control.command import ImpedanceCommand
+from force_envs.control.command import IMPEDANCE_LAYOUT, ImpedanceCommand, impedance_action
 from force_envs.sim.rotations import IDENTITY, quat_mul, rotation_between, rotvec_to_quat
 
 
@@ -172,25 +172,32 @@ class Impedance(ActionMode):
     name = "impedance"
 
     def _make_space(self) -> spaces.Box:
+        """The box whose corners are the commands of every field's bounds, packed by ``impedance_action``."""
         lim = self.limits
-        kp, kr = lim.max_stiffness_pos, lim.max_stiffness_rot
-        f, t = lim.max_force, lim.max_torque
-        zeta = lim.min_damping_ratio
-        low = np.r_[self._low, -np.ones(4), np.zeros(3), -np.ones(4), np.zeros(3), zeta, [-f] * 3, [-t] * 3]
-        high = np.r_[self._high, np.ones(4), [kp] * 3, np.ones(4), [kr] * 3, 2.0, [f] * 3, [t] * 3]
-        return spaces.Box(low.astype(np.float32), high.astype(np.float32), dtype=np.float32)
+        low = ImpedanceCommand.trusted(
+            pos=self._low, quat=-np.ones(4), stiffness_pos=np.zeros(3), stiffness_rot=np.zeros(3),
+            stiffness_frame=-np.ones(4), damping_ratio=lim.min_damping_ratio,
+            wrench=np.r_[[-lim.max_force] * 3, [-lim.max_torque] * 3],
+        )
+        high = ImpedanceCommand.trusted(
+            pos=self._high, quat=np.ones(4), stiffness_pos=np.full(3, lim.max_stiffness_pos),
+            stiffness_rot=np.full(3, lim.max_stiffness_rot), stiffness_frame=np.ones(4), damping_ratio=2.0,
+            wrench=np.r_[[lim.max_force] * 3, [lim.max_torque] * 3],
+        )
+        return spaces.Box(impedance_action(low), impedance_action(high), dtype=np.float32)
 
     def command(self, action, tcp_pos, tcp_quat):
-        lim = self.limits
+        lim, at = self.limits, IMPEDANCE_LAYOUT
         a = np.asarray(action, dtype=np.float64)
-        step = _clip_norm(a[:3] - self.target_pos, lim.max_speed * self.dt)
+        step = _clip_norm(a[at.pos] - self.target_pos, lim.max_speed * self.dt)
         self.target_pos = self.target_pos + step
-        goal = _unit_or(a[3:7], self.target_quat)
+        goal = _unit_or(a[at.quat], self.target_quat)
         rot = _clip_norm(rotation_between(goal, self.target_quat), lim.max_angular_speed * self.dt)
         self.target_quat = quat_mul(rotvec_to_quat(rot), self.target_quat)
-        frame = _unit_or(a[10:14], IDENTITY)
+        frame = _unit_or(a[at.stiffness_frame], IDENTITY)
         return ImpedanceCommand.trusted(
-            self.target_pos, self.target_quat, a[7:10], a[14:17], frame, float(a[17]), a[18:24]
+            self.target_pos, self.target_quat, a[at.stiffness_pos], a[at.stiffness_rot], frame,
+            float(a[at.damping_ratio]), a[at.wrench],
         )
 
 

@@ -84,16 +84,65 @@ class ImpedanceCommand:
         return cmd
 
 
-def impedance_action(command: ImpedanceCommand) -> np.ndarray:
-    """The ``impedance`` action mode's action (24,) float32 that requests ``command``.
+@dataclass(frozen=True, slots=True)
+class ImpedanceLayout:
+    """Where each :class:`ImpedanceCommand` field sits in the ``impedance`` action mode's action vector.
 
-    Layout: ``[pos (3), quat (4), stiffness_pos (3), stiffness_frame (4), stiffness_rot (3), damping_ratio (1),
-    wrench (6)]`` in the units of :class:`ImpedanceCommand`.
+    The fields follow :class:`ImpedanceCommand`'s order and units; each is a ``slice`` (``damping_ratio`` an index,
+    it is a scalar), precomputed so that the control step indexes with it at no extra cost. They index the last
+    axis, so ``actions[..., IMPEDANCE_LAYOUT.stiffness_rot]`` reads a recorded ``(T, 24)`` array too. ``force``
+    and ``torque`` split ``wrench``. A gripper's command, where the tool has one, follows at index ``size``.
     """
-    c = command
-    return np.concatenate(
-        [c.pos, c.quat, c.stiffness_pos, c.stiffness_frame, c.stiffness_rot, [c.damping_ratio], c.wrench]
-    ).astype(np.float32)
+
+    pos: slice
+    quat: slice
+    stiffness_pos: slice
+    stiffness_frame: slice
+    stiffness_rot: slice
+    damping_ratio: int
+    wrench: slice
+    force: slice
+    torque: slice
+    size: int
+
+
+#: ``[pos (3), quat (4), stiffness_pos (3), stiffness_frame (4), stiffness_rot (3), damping_ratio (1), wrench (6)]``
+IMPEDANCE_LAYOUT = ImpedanceLayout(
+    pos=slice(0, 3),
+    quat=slice(3, 7),
+    stiffness_pos=slice(7, 10),
+    stiffness_frame=slice(10, 14),
+    stiffness_rot=slice(14, 17),
+    damping_ratio=17,
+    wrench=slice(18, 24),
+    force=slice(18, 21),
+    torque=slice(21, 24),
+    size=24,
+)
+
+
+def impedance_action(command: ImpedanceCommand) -> np.ndarray:
+    """The ``impedance`` action mode's action (24,) float32 that requests ``command`` (:data:`IMPEDANCE_LAYOUT`)."""
+    c, at = command, IMPEDANCE_LAYOUT
+    out = np.empty(at.size, dtype=np.float32)
+    out[at.pos], out[at.quat], out[at.stiffness_pos] = c.pos, c.quat, c.stiffness_pos
+    out[at.stiffness_frame], out[at.stiffness_rot] = c.stiffness_frame, c.stiffness_rot
+    out[at.damping_ratio], out[at.wrench] = c.damping_ratio, c.wrench
+    return out
+
+
+def command_from_action(action: np.ndarray) -> ImpedanceCommand:
+    """The :class:`ImpedanceCommand` an ``impedance`` action (24,) requests: the inverse of
+    :func:`impedance_action`, validated (quaternions normalised; ``ValueError`` on a wrong shape, non-finite
+    values, negative stiffness or damping, a zero quaternion). Before the action mode's clipping and rate limits."""
+    at = IMPEDANCE_LAYOUT
+    a = np.asarray(action, dtype=np.float64)
+    if a.shape != (at.size,):
+        raise ValueError(f"an impedance action has shape ({at.size},), got {a.shape}")
+    return ImpedanceCommand(
+        pos=a[at.pos], quat=a[at.quat], stiffness_pos=a[at.stiffness_pos], stiffness_frame=a[at.stiffness_frame],
+        stiffness_rot=a[at.stiffness_rot], damping_ratio=float(a[at.damping_ratio]), wrench=a[at.wrench],
+    )
 
 
 def _unit(q: np.ndarray, name: str) -> np.ndarray:

@@ -14,7 +14,7 @@ Choices where the paper is silent:
   (within-component spread plus the spread of the component means). The paper only states the mean (eq. 7);
   the total covariance is what its polishing controller needs for sigma_F (eq. 9b) when components overlap.
 * Seed 003 eqs. 9-11 run the same regression with weights ``h`` supplied from outside (the HSMM forward
-  variable) instead of eq. 6: :meth:`GaussianConditional.predict` takes an optional ``h`` and
+  variable) instead of eq. 6: :meth:`GaussianConditional.mean_and_covariance` takes an optional ``h`` and
   :func:`gmr_from_weights` does the moment matching for any weights.
 * Every covariance type is stored as full ``(K, d, d)`` matrices; the fitted ``covariance_type`` is kept only
   so that :meth:`GaussianMixtureModel.bic` counts free parameters the way sklearn does.

@@ -1,4 +1,4 @@
-"""Unit-quaternion algebra on w-first arrays ``(..., 4)``, shared by the LfD models (numpy only).
+"""Unit-quaternion algebra on w-first arrays ``(..., 4)``, shared by the LfD models (numpy and scipy).
 
 Conventions: quaternions are (w, x, y, z); ``log`` returns half the rotation vector (``exp(log(q)) = q``), so
 a rotation vector r (rad) corresponds to ``exp(r / 2)``. Everything broadcasts over leading axes.
@@ -8,6 +8,8 @@ from __future__ import annotations
 
 import numpy as np
 from scipy.spatial.transform import Rotation
+
+from force_envs.sim.rotations import frame_quat
 
 
 def _hamilton_table() -> np.ndarray:
@@ -83,11 +85,6 @@ def from_matrix(m: np.ndarray) -> np.ndarray:
     return np.where(out[..., :1] < 0, -out, out)
 
 
-def frame(z_axis: np.ndarray, x_hint: np.ndarray) -> np.ndarray:
-    """Quaternion of the frame with the given z axis and its x axis as close as possible to ``x_hint`` (3,)."""
-    z = np.asarray(z_axis, dtype=float) / np.linalg.norm(z_axis)
-    x = np.asarray(x_hint, dtype=float) - np.dot(x_hint, z) * z
-    if np.linalg.norm(x) < 1e-9:  # hint parallel to z: any perpendicular axis
-        x = np.cross(z, [1.0, 0.0, 0.0] if abs(z[0]) < 0.9 else [0.0, 1.0, 0.0])
-    x = x / np.linalg.norm(x)
-    return from_matrix(np.column_stack([x, np.cross(z, x), z]))
+#: Quaternion of the frame with z axis ``z_axis`` (3,) and x axis as close as possible to ``x_hint`` (3,): the sim
+#: layer's :func:`force_envs.sim.rotations.frame_quat` (``ValueError`` on a zero or parallel hint).
+frame = frame_quat

@@ -81,7 +81,7 @@ def critic_burn_in(model: Any, gradient_steps: int, batch_size: int | None = Non
     """Run ``gradient_steps`` of SAC's update on the model's replay buffer with the actor frozen."""
     if model.replay_buffer.size() == 0:
         raise ValueError("critic burn-in needs transitions in the replay buffer")
-    if getattr(model, "_logger", None) is None:
+    if not hasattr(model, "logger"):  # SB3 sets its logger up in learn(); SAC.train records its losses through it
         model.set_logger(Logger(folder=None, output_formats=[]))
     freeze_actor(model)
     try:

@@ -37,11 +37,14 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from force_envs.control.command import IMPEDANCE_LAYOUT
 from force_envs.sim.rotations import quat_mul, rotvec_to_quat
 from policies.protocol import TaskPolicy, public_observation
 from policies.rl.resample import AGENT_HZ, agent_stride
 
 RESIDUAL_DIM = 10
+#: The base command's features the agent observes (module docstring), without the gripper's.
+BASE_COMMAND_DIM = 19
 
 
 @dataclass(frozen=True)
@@ -87,10 +90,9 @@ class ResidualWrapper(gym.Wrapper):
         self.cost = float(cost)
         self.bounds = bounds or ResidualBounds()
         self.stride = agent_stride(base.control_hz, agent_hz)
-        self._gripper = env.action_space.shape[0] == 25
+        gripper = env.action_space.shape[0] - IMPEDANCE_LAYOUT.size
         public = {k: s for k, s in env.observation_space.spaces.items() if not k.startswith("priv_")}
-        n_cmd = 19 + int(self._gripper)
-        command = spaces.Box(-np.inf, np.inf, (n_cmd,), np.float64)
+        command = spaces.Box(-np.inf, np.inf, (BASE_COMMAND_DIM + gripper,), np.float64)
         self.observation_space = spaces.Dict({**public, "base_command": command})
         self.action_space = spaces.Box(-1.0, 1.0, (RESIDUAL_DIM,), dtype=np.float32)
 
@@ -123,12 +125,13 @@ class ResidualWrapper(gym.Wrapper):
 
     def corrected(self, command: np.ndarray, residual: np.ndarray) -> np.ndarray:
         """The base's impedance ``command`` (24/25,) plus a clipped ``residual`` (10,) scaled by the bounds."""
-        b = self.bounds
+        b, at = self.bounds, IMPEDANCE_LAYOUT
         out = np.array(command, dtype=np.float32)
-        out[0:3] = command[0:3] + residual[0:3] * b.pos_m
-        out[3:7] = quat_mul(rotvec_to_quat(residual[3:6] * b.rot_rad), np.asarray(command[3:7], dtype=np.float64))
-        out[7:10] = command[7:10] * np.exp(residual[9] * b.log_stiffness)
-        out[18:21] = command[18:21] + residual[6:9] * b.force_n
+        out[at.pos] = command[at.pos] + residual[0:3] * b.pos_m
+        quat = np.asarray(command[at.quat], dtype=np.float64)
+        out[at.quat] = quat_mul(rotvec_to_quat(residual[3:6] * b.rot_rad), quat)
+        out[at.stiffness_pos] = command[at.stiffness_pos] * np.exp(residual[9] * b.log_stiffness)
+        out[at.force] = command[at.force] + residual[6:9] * b.force_n
         return out
 
     def _base_command(self) -> np.ndarray:
@@ -137,8 +140,7 @@ class ResidualWrapper(gym.Wrapper):
         return np.asarray(action, dtype=np.float32)
 
     def _agent_observation(self) -> dict[str, np.ndarray]:
-        c = self._command
-        features = [c[0:3] - self._obs["tcp_pos"], c[3:7], np.log1p(c[7:10]), np.log1p(c[14:17]), c[18:24]]
-        if self._gripper:
-            features.append(c[24:25])
+        c, at = self._command, IMPEDANCE_LAYOUT
+        features = [c[at.pos] - self._obs["tcp_pos"], c[at.quat], np.log1p(c[at.stiffness_pos]),
+                    np.log1p(c[at.stiffness_rot]), c[at.wrench], c[at.size:]]  # the gripper's, where there is one
         return {**self._obs, "base_command": np.concatenate(features).astype(np.float64)}

@@ -6,8 +6,8 @@ Only what a robot logs is read (observations without ``priv_*``, and the actions
   every observation from the reset on, the whole demonstration (approach, contact, motion), as seed 001 sec. 2.1's
   ``{x_j}``; velocities and accelerations are differentiated later (:mod:`policies.models.pd_mixture`).
 * Phase 2 (the task datasets, ``control="impedance"``): the robot replayed the positional profile and the person's
-  haptic input reached it as the impedance action's feed-forward force (action columns 18-20,
-  :func:`force_envs.control.command.impedance_action`). Our teachers record the force the robot exerts,
+  haptic input reached it as the impedance action's feed-forward force (the ``force`` field of
+  :data:`force_envs.control.command.IMPEDANCE_LAYOUT`). Our teachers record the force the robot exerts,
   ``F^F = beta^F f`` with seed 001's ``beta^F = 3`` (sec. 2.2); the haptic force ``f`` of eq. 5, which the paper
   encodes, is that divided by ``beta^F``. Sample ``k`` of a phase-2 demo is the force commanded at ``t = k dt``
   from its reset.
@@ -19,9 +19,7 @@ from collections.abc import Iterable
 
 import numpy as np
 
-#: Columns of the feed-forward force (N, base frame) in the impedance action (pos 3, quat 4, stiffness 3, frame 4,
-#: rotational stiffness 3, damping ratio 1, wrench 6).
-WRENCH_FORCE = slice(18, 21)
+from force_envs.control.command import IMPEDANCE_LAYOUT
 
 
 def sample_period(episodes: Iterable) -> float:
@@ -42,7 +40,7 @@ def haptic_forces(episodes: Iterable, beta_f: float) -> list[np.ndarray]:
     module docstring)."""
     if not beta_f > 0:
         raise ValueError(f"beta_f must be positive, got {beta_f}")
-    return [np.asarray(e.actions[:, WRENCH_FORCE], dtype=float) / beta_f for e in episodes]
+    return [np.asarray(e.actions[:, IMPEDANCE_LAYOUT.force], dtype=float) / beta_f for e in episodes]
 
 
 def mean_orientation(episodes: Iterable) -> np.ndarray:

@@ -28,6 +28,7 @@ from typing import Any
 import numpy as np
 
 from demos.peg_teacher import RobotProgram
+from force_envs.control.command import IMPEDANCE_LAYOUT
 from force_envs.tasks.peg_in_hole import MOUNT_OFFSET, PEG_LENGTH
 from policies.models import quaternion
 
@@ -35,8 +36,6 @@ from policies.models import quaternion
 DEMO_KEYS = ("tcp_quat", "tcp_angvel", "wrench")
 #: Sensor-to-tip distance (m) along the tool z axis: the peg's mount offset plus its length (tool drawing).
 SENSOR_TO_TIP = MOUNT_OFFSET + PEG_LENGTH
-#: Where the rotational stiffness sits in an ``impedance`` action (see ``impedance_action``).
-ACTION_STIFFNESS_ROT = slice(14, 17)
 
 
 def tip_torque(wrench: np.ndarray, sensor_to_tip: float = SENSOR_TO_TIP) -> np.ndarray:
@@ -84,7 +83,7 @@ class InsertionData:
 
 def free_drive_mask(actions: np.ndarray, robot_stiffness_rot: float = RobotProgram.stiffness_rot) -> np.ndarray:
     """``(T,)`` True where the commanded rotational stiffness is below the robot program's: the free-drive span."""
-    k_rot = np.asarray(actions, dtype=float)[:, ACTION_STIFFNESS_ROT]
+    k_rot = np.asarray(actions, dtype=float)[:, IMPEDANCE_LAYOUT.stiffness_rot]
     return k_rot.max(axis=1) < robot_stiffness_rot
 
 
