@@ -12,7 +12,7 @@ import policies
 from demos.teachers import TEACHERS
 from policies.experiments import cached_dataset
 from policies.protocol import TaskPolicy
-from policies.tasks.registry import all_policies, get_policy, registered_tasks
+from policies.tasks.registry import all_policies, get_policy, policies_of, registered_tasks
 
 STEPS = 40  # control steps per policy: enough to leave every policy's first phase
 
@@ -57,8 +57,14 @@ def test_registered_policy_acts_on_public_observations_only(spec, data_root, tmp
 def test_every_task_with_policies_is_a_teacher_task_and_names_are_unique():
     keys = [s.key for s in all_policies()]
     assert len(keys) == len(set(keys))
-    assert set(registered_tasks()) <= set(TEACHERS)
-    assert "polish" in registered_tasks()
+    for task in registered_tasks():
+        specs = policies_of(task)
+        assert specs, f"{task} is registered without a policy"
+        assert {s.task for s in specs.values()} == {task}, f"{task} registers another task's policies"
+    # Every teacher feeds a registered policy, as its task or as a dataset one reads: a task whose policies the
+    # registry lost (a package or card it does not find, a key no teacher has) leaves its teacher here.
+    fed = set(registered_tasks()) | {d for s in all_policies() for d in s.datasets}
+    assert fed == set(TEACHERS), f"teachers no registered policy learns from: {sorted(set(TEACHERS) - fed)}"
 
 
 def test_unknown_task_or_policy_is_a_clear_error():

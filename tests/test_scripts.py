@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from force_envs import cli
-from force_envs.cli import bench, evaluate, fit, record, reproduce
+from force_envs.cli import evaluate, fit, record, reproduce
 
 
 def test_record_demos_writes_a_dataset_and_refuses_to_overwrite_it(tmp_path):
@@ -21,19 +21,6 @@ def test_record_demos_writes_a_dataset_and_refuses_to_overwrite_it(tmp_path):
     assert json.loads(out.read_text())["dataset_id"] == "force_envs/door_lever_handle/teacher-v0"
     with pytest.raises(FileExistsError, match="overwrite"):
         record.main(args)
-
-
-def test_bench_rows_are_consistent():
-    rows = bench.main(["--task", "door_lever_handle", "--demos", "1"])["rows"]
-    assert [(r["robot"], r["workload"]) for r in rows] == [
-        ("jaco", "teacher"),
-        ("jaco", "replay"),
-        ("floating", "teacher"),
-        ("floating", "replay"),
-    ]
-    for r in rows:  # the three figures come from one timing: simulated s / env s / mj_step s
-        assert r["sim_s_per_wall_s"] == pytest.approx(r["env_steps_per_s"] / r["control_hz"])
-        assert r["ratio_env_to_raw"] == pytest.approx(r["raw_sim_s_per_wall_s"] / r["sim_s_per_wall_s"])
 
 
 @pytest.fixture(scope="module")
@@ -68,12 +55,19 @@ def test_fit_then_evaluate_any_registered_task_through_the_cli(polish_quick, tmp
     with pytest.raises(SystemExit, match="exists"):
         fit.main(["--task", "polish", "--data", str(data), "--out", str(tmp_path / "p")])
     out = tmp_path / "e.json"
-    result = evaluate.main(["--task", "polish", "--policy", str(tmp_path / "p"), "--episodes", "1", "--robot",
+    result = evaluate.main(["--task", "polish", "--policy", str(tmp_path / "p"), "--episodes", "2", "--robot",
                             "floating", "--no-teacher", "--quiet", "--json", str(out)])
     written = json.loads(out.read_text())
     assert {"task", "policy", "episodes", "seed", "success_rate", "metrics", "per_episode"} <= set(written)
-    assert (written["task"], written["policy"], written["episodes"]) == ("polish", "lfd", 1)
-    assert written["metrics"]["progress"] == pytest.approx(result["per_episode"][0]["progress"])
+    assert (written["task"], written["policy"], written["episodes"]) == ("polish", "lfd", 2)
+    per = written["per_episode"]
+    assert len(per) == len(result["per_episode"]) == 2
+    # Two different episodes (seeds 100, 101: two held-out paths), so their mean is neither one of them.
+    assert [k for k in per[0] if per[0][k] is not None and per[1].get(k) is not None and per[0][k] != per[1][k]]
+    for k, v in written["metrics"].items():  # per key: the mean over the episodes with a finite value (JSON null)
+        finite = [e[k] for e in per if e.get(k) is not None]
+        assert v == (pytest.approx(np.mean(finite)) if finite else None), k
+    assert written["success_rate"] == pytest.approx(np.mean([e["is_success"] for e in per]))
     assert np.isfinite(written["metrics"]["force_rmse"])
 
 

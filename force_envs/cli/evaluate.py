@@ -12,13 +12,15 @@ JSON contract with ``--json``.
 from __future__ import annotations
 
 import argparse
+import os
 from typing import Any
 
 import policies
 from force_envs.atomic_file import write_json
 from force_envs.cli.common import env_kwargs_argument, task_argument
 from policies.evaluation import evaluate_policy, evaluate_teacher
-from policies.tasks.registry import PolicySpec, get_policy
+from policies.tasks.card import PolicySpec
+from policies.tasks.registry import get_policy
 
 
 def resolve_spec(task: str, policy_file: str) -> PolicySpec:
@@ -49,6 +51,7 @@ def parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> dict[str, Any]:
+    os.environ.setdefault("MPLBACKEND", "Agg")  # --video draws headless unless the user chose a backend
     args = parser().parse_args(argv)
     if args.episodes < 1:
         raise SystemExit("--episodes must be >= 1")

@@ -37,6 +37,7 @@ def parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> dict[str, Any]:
+    os.environ.setdefault("MPLBACKEND", "Agg")  # figures headless unless the user chose a backend
     args = parser().parse_args(argv)
     registered = experiments()
     if args.list:
@@ -49,7 +50,6 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     ctx = Context(quick=args.quick, data_root=Path(args.data), plots_dir=None if args.plots is None else
                   Path(args.plots), robot=args.robot, seed=args.seed, quiet=args.quiet)
     t0 = time.perf_counter()
-    os.environ.setdefault("MPLBACKEND", "Agg")
     rows = exp.run(ctx)
     out = result(exp, rows, ctx, time.perf_counter() - t0)
     print(format_table(exp, rows))

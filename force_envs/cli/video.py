@@ -15,9 +15,7 @@ import gymnasium as gym
 import numpy as np
 
 from policies.protocol import TaskPolicy, public_observation
-from policies.tasks.registry import PolicySpec
-
-os.environ.setdefault("MPLBACKEND", "Agg")
+from policies.tasks.card import PolicySpec
 
 
 def _trace_figure(times: np.ndarray, wrench: np.ndarray, size_px: tuple[int, int]):

@@ -4,18 +4,15 @@ with the skill boundaries (Fig. 9). Positions in mm, forces in N, base frame."""
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
+import matplotlib.pyplot as plt
 import numpy as np
 
-os.environ.setdefault("MPLBACKEND", "Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-
-from policies.experiments import save_figure  # noqa: E402
-from policies.models.segmentation import Label  # noqa: E402
-from policies.models.skill_tree import ROOT, SkillTree  # noqa: E402
-from policies.tasks.box_pick.fit import Learned  # noqa: E402
+from policies.experiments import save_figure
+from policies.models.segmentation import Label
+from policies.models.skill_tree import ROOT, SkillTree
+from policies.tasks.box_pick.fit import Learned
 
 
 def skill_names(tree: SkillTree) -> list[str]:

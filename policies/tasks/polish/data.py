@@ -67,7 +67,10 @@ class PathDemo:
     def __post_init__(self) -> None:
         T = len(self.t)
         for name, arr, shape in (
-            ("t", self.t, (T,)), ("pos", self.pos, (T, 3)), ("vel", self.vel, (T, 3)), ("force", self.force, (T,)),
+            ("t", self.t, (T,)),
+            ("pos", self.pos, (T, 3)),
+            ("vel", self.vel, (T, 3)),
+            ("force", self.force, (T,)),
         ):
             if np.shape(arr) != shape:
                 raise ValueError(f"PathDemo.{name} must have shape {shape}, got {np.shape(arr)}")

@@ -29,6 +29,8 @@ from policies.tasks.polish.fit import fit_polish_policy
 from policies.tasks.polish.policy import PolishPolicy
 
 PAPER = {"in_3sigma_fraction": 0.903, "force_rmse_n": 1.58}
+#: Polish-v0's metrics: result key -> the env's episode metric (the card's mapping; Fig. 12's rows report them).
+METRICS = {"force_rmse_n": "force_rmse", "force_in_band_fraction": "force_in_band"}
 
 
 def held_out_angles(paths: int, count: int) -> list[float]:
@@ -55,11 +57,7 @@ def _tracking(policy: PolishPolicy) -> Any:
 
 
 def _row(label: str, ev: Evaluation, traces: list[list[tuple]] | None, episodes: int, paper: dict) -> Row:
-    ours = {
-        "force_in_band_fraction": ev.metrics["force_in_band"],
-        "force_rmse_n": ev.metrics["force_rmse"],
-        "success_rate": ev.success_rate,
-    }
+    ours = {key: ev.metrics[source] for key, source in METRICS.items()} | {"success_rate": ev.success_rate}
     if traces is not None:
         bands = [np.mean(np.abs(t[:, 1] - t[:, 3]) <= 3 * t[:, 4]) for t in map(np.asarray, traces) if len(t)]
         ours = {"in_3sigma_fraction": float(np.mean(bands)) if bands else float("nan"), **ours}
@@ -68,7 +66,7 @@ def _row(label: str, ev: Evaluation, traces: list[list[tuple]] | None, episodes:
 
 def run_fig12(ctx: Context) -> list[Row]:
     """Record (cached), fit, evaluate the three rows of Fig. 12's comparison."""
-    from policies.tasks.polish import POLICIES
+    from policies.tasks.registry import get_policy
 
     paths, per_path, held_out = (4, 2, 2) if ctx.quick else (18, 5, 6)
     ds = ctx.dataset("polish", per_path, paths=paths)
@@ -76,14 +74,16 @@ def run_fig12(ctx: Context) -> list[Row]:
     lfd, fitted = fit_polish_policy(demos, random_state=ctx.seed)
     angles = held_out_angles(paths, held_out)
     spec = dataclasses.replace(
-        POLICIES[0], reset_options=lambda i: {"path_angle": angles[i]},
+        get_policy("polish", "lfd"),
+        reset_options=lambda i: {"path_angle": angles[i]},
         teacher=lambda robot, n, seed, kw: record_polish_demos(robot, angles[:n], 1, seed, env_kwargs=kw),
     )
     seed = 100 + ctx.seed
     rows = []
     for label, policy in (("lfd", lfd), ("constant_force", lfd.as_constant_force())):
-        ev, episodes = evaluate_policy(spec, policy, held_out, seed, ctx.robot, on_step=_tracking(policy),
-                                       quiet=ctx.quiet)
+        ev, episodes = evaluate_policy(
+            spec, policy, held_out, seed, ctx.robot, on_step=_tracking(policy), quiet=ctx.quiet
+        )
         rows.append(_row(label, ev, [e.trace for e in episodes], held_out, PAPER if label == "lfd" else {}))
         if label == "lfd" and (out := ctx.plot("polish_force_tracking.png")) is not None and episodes[0].trace:
             figures.force_tracking(np.asarray(episodes[0].trace), out)

@@ -3,16 +3,13 @@ over the surface) and Fig. 12b (force tracking with the 3-sigma band)."""
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
+import matplotlib.pyplot as plt
 import numpy as np
 
-os.environ.setdefault("MPLBACKEND", "Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-
-from force_envs.tasks.polish import PATH_R1, WORKPIECE, force_target  # noqa: E402
-from policies.experiments import save_figure  # noqa: E402
+from force_envs.tasks.polish import PATH_R1, WORKPIECE, force_target
+from policies.experiments import save_figure
 
 
 def gmm_gmr(path_model, path: Path) -> str:

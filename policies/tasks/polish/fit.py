@@ -57,9 +57,7 @@ def fit_polish_policy(
     k_range = list(k_range)
     # The problems are small: BLAS/OpenMP threads only add overhead (measured 5x slower on 2 busy cores).
     with threadpool_limits(limits=1):
-        models = [
-            fit_path_model(g, k_range, n_alpha, max_gmm_points_per_path, cutoff_hz, random_state) for g in groups
-        ]
+        models = [fit_path_model(g, k_range, n_alpha, max_gmm_points_per_path, cutoff_hz, random_state) for g in groups]
         t1 = time.perf_counter()
         X = np.concatenate([m.xy for m in models])
         Y = np.concatenate([np.column_stack([m.speed, m.force, m.sigma]) for m in models])

@@ -112,9 +112,7 @@ def fit_path_model(
     alpha = np.arange(1, N + 1) / N  # alpha_i = i / N (sec. 4.1.2)
     stride = max(1, int(np.ceil(n_demo * N / max_gmm_points_per_path)))
     idx = np.arange(0, N, stride)
-    X = np.column_stack(
-        [np.tile(alpha[idx], n_demo), aligned[:, idx, 3].ravel(), aligned[:, idx, 4].ravel()]
-    )
+    X = np.column_stack([np.tile(alpha[idx], n_demo), aligned[:, idx, 3].ravel(), aligned[:, idx, 4].ravel()])
     gmm = fit_gmm(X, k_range, random_state=random_state)
     grid = np.linspace(1.0 / N, 1.0, n_alpha)
     v, F, sig = gmr_profile(gmm, grid)

@@ -91,8 +91,10 @@ class Plan(NamedTuple):
 
     def at(self, s: float) -> tuple[float, float, float]:
         c = self.path.cumulative
-        return float(np.interp(s, c, self.speed)), float(np.interp(s, c, self.force)), float(
-            np.interp(s, c, self.sigma)
+        return (
+            float(np.interp(s, c, self.speed)),
+            float(np.interp(s, c, self.force)),
+            float(np.interp(s, c, self.sigma)),
         )
 
 
@@ -287,9 +289,11 @@ class PolishPolicy:
         quat = surface if p.orient_to_normal else quaternion.frame(-_Z_AXIS, _X_AXIS)
         return impedance_action(
             ImpedanceCommand(
-                pos=target, quat=quat,
+                pos=target,
+                quat=quat,
                 stiffness_pos=np.array([p.stiffness_tangent, p.stiffness_tangent, p.stiffness_normal]),
-                stiffness_frame=surface, stiffness_rot=np.full(3, p.stiffness_rot),
+                stiffness_frame=surface,
+                stiffness_rot=np.full(3, p.stiffness_rot),
                 damping_ratio=p.damping_ratio,
             )
         )

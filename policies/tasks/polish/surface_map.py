@@ -23,12 +23,9 @@ OUTPUT_NAMES = ("speed", "force", "sigma")
 
 def _kernel(amplitude: float, length_scale: np.ndarray, noise: float, fixed: bool, min_length_scale: float = 0.01):
     if fixed:
-        return (
-            ConstantKernel(amplitude, "fixed") * RBF(length_scale, "fixed") + WhiteKernel(noise, "fixed")
-        )
-    return (
-        ConstantKernel(amplitude, (1e-2, 1e2)) * RBF(length_scale, (min_length_scale, 2.0))
-        + WhiteKernel(noise, (1e-6, 1.0))
+        return ConstantKernel(amplitude, "fixed") * RBF(length_scale, "fixed") + WhiteKernel(noise, "fixed")
+    return ConstantKernel(amplitude, (1e-2, 1e2)) * RBF(length_scale, (min_length_scale, 2.0)) + WhiteKernel(
+        noise, (1e-6, 1.0)
     )
 
 
@@ -61,7 +58,8 @@ class SurfaceMap:
             for j in range(3):
                 gp = GaussianProcessRegressor(
                     _kernel(self.amplitudes[j], self.length_scales[j], self.noises[j], fixed=True),
-                    optimizer=None, normalize_y=True,
+                    optimizer=None,
+                    normalize_y=True,
                 )
                 self.gps.append(gp.fit(self.X, self.Y[:, j]))
 
@@ -91,8 +89,10 @@ class SurfaceMap:
             warnings.simplefilter("ignore", ConvergenceWarning)
             for j in range(3):
                 gp = GaussianProcessRegressor(
-                    _kernel(1.0, np.full(2, length_scale), 0.01, False, min_length_scale), normalize_y=True,
-                    n_restarts_optimizer=0, random_state=random_state,
+                    _kernel(1.0, np.full(2, length_scale), 0.01, False, min_length_scale),
+                    normalize_y=True,
+                    n_restarts_optimizer=0,
+                    random_state=random_state,
                 ).fit(X, Y[:, j])
                 k = gp.kernel_
                 amps[j] = k.k1.k1.constant_value
@@ -110,8 +110,13 @@ class SurfaceMap:
         return np.column_stack(out)
 
     def to_arrays(self) -> dict[str, np.ndarray]:
-        return {"X": self.X, "Y": self.Y, "amplitudes": self.amplitudes, "length_scales": self.length_scales,
-                "noises": self.noises}
+        return {
+            "X": self.X,
+            "Y": self.Y,
+            "amplitudes": self.amplitudes,
+            "length_scales": self.length_scales,
+            "noises": self.noises,
+        }
 
     @classmethod
     def from_arrays(cls, arrays: Mapping[str, np.ndarray]) -> SurfaceMap:
