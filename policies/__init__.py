@@ -42,8 +42,7 @@ def load(path: str | os.PathLike[str]) -> Any:
     except serialization.UnknownKindError:
         from policies.tasks import registry
 
-        for task in registry.registered_tasks():
-            registry.policies_of(task)
+        registry.cards()  # imports every task's card, and with it its policy classes
         return serialization.load(path)
 
 __all__ = ["TaskPolicy", "label_of", "load", "register", "resolve_path", "rollout", "save"]

@@ -18,7 +18,7 @@ import numpy as np
 from demos.teachers import record
 from policies.progress import progress
 from policies.protocol import Episode, Observation, TaskPolicy, rollout
-from policies.tasks.registry import PolicySpec
+from policies.tasks.card import PolicySpec
 
 
 def scalar_metrics(info: Mapping[str, Any]) -> dict[str, float]:

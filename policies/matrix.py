@@ -183,10 +183,18 @@ def run_sweep(sweep: Sweep, backend: Backend, quiet: bool = False) -> list[dict[
 
 
 def markdown_table(cells: Sequence[dict[str, Any]]) -> str:
-    """One row per cell: task, policy, seed, episodes, success rate and the task's metrics (shared keys only)."""
-    keys = sorted(set.intersection(*(set(c["metrics"]) for c in cells)) - {"is_success"}) if cells else []
+    """One row per cell: task, policy, seed, episodes, success rate and the task's main metrics (its card's
+    ``metrics``, under their result keys; ``-`` where a cell's task has not that one). Every other metric stays in
+    the cell's ``metrics`` (the JSON)."""
+    from policies.tasks.registry import card
+
+    keys = list(dict.fromkeys(k for c in cells for k in card(c["task"]).metrics))
     head = "| task | policy | seed | episodes | success_rate | " + " | ".join(keys) + " |"
     rule = "|" + "---|" * (5 + len(keys))
-    rows = [f"| {c['task']} | {c['policy']} | {c['seed']} | {c['episodes']} | {c['success_rate']:.3f} | "
-            + " | ".join(f"{c['metrics'][k]:.4g}" for k in keys) + " |" for c in cells]
+    rows = []
+    for c in cells:
+        main = card(c["task"]).main_metrics(c["metrics"])
+        values = [f"{main[k]:.4g}" if k in main else "-" for k in keys]
+        rows.append(f"| {c['task']} | {c['policy']} | {c['seed']} | {c['episodes']} | {c['success_rate']:.3f} | "
+                    + " | ".join(values) + " |")
     return "\n".join([head, rule, *rows]) + "\n"

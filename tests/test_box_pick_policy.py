@@ -15,7 +15,7 @@ from policies.experiments import Context, cached_dataset
 from policies.models.segmentation import Label
 from policies.models.skill_tree import ROOT, SkillTree
 from policies.protocol import public_observation
-from policies.tasks.box_pick import EXPERIMENTS, POLICIES
+from policies.tasks.box_pick.card import CARD
 from policies.tasks.box_pick.data import load_episodes
 from policies.tasks.box_pick.fit import learn
 from policies.tasks.box_pick.policy import BoxPickPolicy
@@ -36,7 +36,7 @@ def learned(data_root):
 
 
 def _env(**kwargs) -> gym.Env:
-    return gym.make("force_envs/BoxPick-v0", **POLICIES[0].gym_kwargs(ROBOT, kwargs))
+    return gym.make("force_envs/BoxPick-v0", **CARD.policies[0].gym_kwargs(ROBOT, kwargs))
 
 
 def test_tree_learned_from_the_two_recorded_demos_has_fig3_shape(learned):
@@ -155,7 +155,7 @@ def test_save_load_round_trip_gives_identical_actions(learned, tmp_path):
 
 
 def test_quick_experiment_rows_and_figures(data_root, tmp_path):
-    (experiment,) = EXPERIMENTS
+    (experiment,) = CARD.experiments
     ctx = Context(quick=True, data_root=data_root, plots_dir=tmp_path, robot=ROBOT, quiet=True)
     rows = experiment.run(ctx)
     assert [r.label for r in rows] == ["p11", "p11+p21+p22", "p11+p12+p21"]

@@ -2,7 +2,6 @@
 belief-to-stiffness map and the force feed-forward on a synthetic two-state model, no privileged reads, and a fitted
 Condition 3 that clicks the button (floating robot, 2 demonstrations)."""
 
-
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -16,7 +15,7 @@ from policies.protocol import public_observation, rollout
 from policies.skills.hsmm_contact_stiffness import fit
 from policies.skills.hsmm_contact_stiffness.data import FORCE, POS, POSE_IDX, TWIST_IDX, demonstration_sequences
 from policies.skills.hsmm_contact_stiffness.policy import HSMMSkillPolicy
-from policies.tasks.button import POLICIES
+from policies.tasks.button.card import CARD
 from policies.tasks.button.experiments import CONDITIONS, POS_STD
 
 DOWN = np.array([0.0, 1.0, 0.0, 0.0])  # tool z along world -z (the Button's pen)
@@ -125,8 +124,14 @@ def test_policy_reads_no_privileged_key_and_never_sees_the_offset(synthetic):
 
 
 def test_conditions_are_registered_as_table_ii():
-    assert [s.name for s in POLICIES] == ["condition_1", "condition_2", "condition_3", "condition_4a", "condition_4b"]
-    offsets = [dict(s.env_kwargs).get("button_offset", 0.0) for s in POLICIES]
+    assert [s.name for s in CARD.policies] == [
+        "condition_1",
+        "condition_2",
+        "condition_3",
+        "condition_4a",
+        "condition_4b",
+    ]
+    offsets = [dict(s.env_kwargs).get("button_offset", 0.0) for s in CARD.policies]
     assert offsets == [0.0, 0.0, 0.0, 0.02, -0.02]
     assert [(c.with_force, c.select_stiffness) for c in CONDITIONS] == [
         (False, False),
@@ -135,7 +140,7 @@ def test_conditions_are_registered_as_table_ii():
         (True, True),
         (True, True),
     ]
-    assert all(s.control == "impedance" and s.control_hz == 100.0 for s in POLICIES)
+    assert all(s.control == "impedance" and s.control_hz == 100.0 for s in CARD.policies)
 
 
 @pytest.fixture(scope="module")

@@ -10,7 +10,7 @@ import policies
 from policies.experiments import Context, cached_dataset
 from policies.protocol import public_observation, rollout
 from policies.skills.hsmm_contact_stiffness.reproduction import reference_of, table_row
-from policies.tasks.door.lever_handle import POLICIES, fit
+from policies.tasks.door.lever_handle.card import CARD, fit
 from policies.tasks.registry import experiments
 
 TASK = "door_lever_handle"
@@ -63,7 +63,7 @@ def test_save_load_gives_identical_actions(policy, tmp_path):
 
 def test_table_i_row_is_measured_against_the_demonstrations(policy, dataset, tmp_path):
     context = Context(quick=True, data_root=tmp_path, robot="floating", quiet=True)
-    ours, trace = table_row(POLICIES[0], policy, reference_of(dataset), 1, context, seed=1000)
+    ours, trace = table_row(CARD.policies[0], policy, reference_of(dataset), 1, context, seed=1000)
     assert set(ours) == {"rmse_pos_m", "rmse_rot_deg", "rmse_force_n", "success_rate"}
     assert 0.0 < ours["rmse_pos_m"] < 0.05 and 0.0 < ours["rmse_force_n"] < 15.0 and ours["success_rate"] == 1.0
     arrays = trace.arrays(0)

@@ -10,7 +10,7 @@ import force_envs  # noqa: F401
 from policies import load, save
 from policies.experiments import cached_dataset
 from policies.protocol import public_observation, rollout
-from policies.tasks.peg_in_hole import EXPERIMENTS, POLICIES
+from policies.tasks.peg_in_hole.card import CARD
 from policies.tasks.peg_in_hole.data import SENSOR_TO_TIP, insertion_data, tip_torque
 from policies.tasks.peg_in_hole.experiments import (
     PAPER_TABLE2,
@@ -268,10 +268,10 @@ def test_policy_reads_only_its_public_keys(policy):
 
 
 def test_registry_and_experiment_pieces():
-    assert [s.name for s in POLICIES] == list(CONTROLLERS)
+    assert [s.name for s in CARD.policies] == list(CONTROLLERS)
     assert set(policies_of("peg_in_hole")) == set(CONTROLLERS)
     assert {"peg_table2", "peg_table3"} <= set(experiments())
-    assert [e.name for e in EXPERIMENTS] == ["peg_table2", "peg_table3"]
+    assert [e.name for e in CARD.experiments] == ["peg_table2", "peg_table3"]
     grid = trial_grid(5)
     assert len(grid) == 25 and len({str(g) for g in grid}) == 25
     offsets = np.array([g["hole_offset"] for g in grid])

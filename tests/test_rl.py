@@ -14,7 +14,7 @@ from policies.protocol import rollout
 from policies.rl.demos import agent_env_kwargs, replay_demos
 from policies.rl.resample import agent_stride, force_equivalent_target, resample_actions
 from policies.rl.residual import RESIDUAL_DIM, ResidualBounds, ResidualWrapper
-from policies.rl.tasks import rl_task
+from policies.rl.setup import rl_task
 from tests.observations import KeyLog
 
 sb3 = pytest.importorskip("stable_baselines3")
@@ -194,11 +194,13 @@ def test_bc_warm_start_trains_from_replayed_demos(button_demos):
                       settings=settings, quiet=True).to_json()
     assert {"task", "method", "seed", "steps", "agent_hz", "wall_s", "curve", "final"} <= set(out)
     assert [r["env_steps"] for r in out["curve"]] == [0, 30, 60]
-    assert set(out["curve"][0]) == {"env_steps", "success_rate", "force_rmse_n", "train_success_rate",
-                                    "validation_success_rate", "validation_force_rmse_n"}
+    measured = ["success_rate", *BUTTON.metrics]
+    assert list(BUTTON.metrics)[0] == "rmse_force_n"  # the Button's main metric: seed 003 Table II's force RMSE
+    assert set(out["curve"][0]) == {"env_steps", "train_success_rate", *measured,
+                                    *(f"validation_{k}" for k in measured)}
     # final: the test-episode evaluation of the validation-best model; final_last: the last model's
     picked = next(r for r in out["curve"] if r["env_steps"] == out["details"]["selected_env_steps"])
-    assert out["final"] == {"success_rate": picked["success_rate"], "force_rmse_n": picked["force_rmse_n"]}
+    assert out["final"] == {k: picked[k] for k in measured}
     assert out["details"]["final_last"]["success_rate"] == out["curve"][-1]["success_rate"]
     assert out["details"]["demo_replay_success_rate"] == 1.0
     assert out["details"]["bc_loss_first_last"][1] < out["details"]["bc_loss_first_last"][0]
@@ -233,7 +235,7 @@ def test_rl_compare_runs_methods_beside_the_lfd_policy_and_the_teacher(button_de
     assert [(r["method"], r["seed"]) for r in data["runs"]] == [("scratch", 0), ("residual", 0)]
     residual = data["runs"][1]
     assert residual["curve"][0]["success_rate"] == data["lfd"]["success_rate"]  # a zero residual is the base
-    assert residual["curve"][0]["force_rmse_n"] == data["lfd"]["force_rmse_n"]
+    assert residual["curve"][0]["rmse_force_n"] == data["lfd"]["rmse_force_n"]
     assert (tmp_path / "rl_button.png").exists() and (tmp_path / "runs" / "button-residual-seed0.json").exists()
     with pytest.raises(SystemExit, match="overwrite"):
         rl_compare.main(argv)

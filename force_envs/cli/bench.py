@@ -5,14 +5,17 @@
     force-envs bench --all [--demos 1] [--vector-steps 300] --json out.json   # every task, one table
     force-envs bench --section lfd      # per-step and fit times of the LfD models (force_envs/cli/lfd_timings.py)
 
-Polish: for each robot (Jaco, floating) and control rate (20 Hz, and the teacher's 125 Hz), the env runs a
+What runs comes from each task's card (``bench`` settings, :class:`policies.tasks.card.BenchSettings`). Polish:
+for each robot (Jaco, floating) and control rate (20 Hz, and the teacher's 125 Hz), its card's workload, a
 polishing stroke in contact (impedance mode, ~11 N while sliding along the path). Other tasks, for each robot:
-"teacher", the task's scripted teacher runs ``--demos`` demonstrations (every env it steps, at the teacher's
-rate; the teacher's own Python is not counted); "replay", the first of them replayed at 20 Hz in impedance mode
-(its TCP path and sensed force as feed-forward), the policy rate the speed target is set for. "raw" is the time
-spent inside ``mj_step`` during that same run (same model, substeps and trajectory), so ratio = env wall time /
-raw wall time is the cost of everything the env adds (targets: <= 1.15 at 20 Hz, <= 1.8 at the teacher's rate,
-<= 2.5 for Glue's 500 Hz). Figures are for one core; on a shared machine quote them with the load (``uptime``).
+"teacher", the task's scripted teacher runs ``--demos`` demonstrations (the env it records, at the teacher's rate;
+the teacher's own Python is not counted); "replay", the first of them replayed at 20 Hz in impedance mode (its TCP
+path and sensed force as feed-forward), the policy rate the speed target is set for. Every figure comes from the
+env's own timing hook (:mod:`force_envs.timing`: the wall time of each ``step`` and of the ``mj_step`` inside it);
+"raw" is the time inside ``mj_step`` during that same run (same model, substeps and trajectory), so ratio = env
+wall time / raw wall time is the cost of everything the env adds (targets: <= 1.15 at 20 Hz, <= 1.8 at the
+teacher's rate, <= 2.5 for Glue's 500 Hz). Figures are for one core; on a shared machine quote them with the load
+(``uptime``).
 
 ``--all`` also times vector envs ("vector" rows): Polish at 20 Hz in delta-pose mode, each env pressing its pad
 into the workpiece, stepped as one env, as Gymnasium's ``AsyncVectorEnv`` (what ``gym.make_vec(...,
@@ -32,54 +35,21 @@ from collections.abc import Callable
 from typing import Any
 
 import gymnasium as gym
-import mujoco
 import numpy as np
 
 import force_envs  # noqa: F401
-import force_envs.env as env_module
 from demos.teachers import TEACHERS
 from force_envs.atomic_file import write_json
 from force_envs.control.command import ImpedanceCommand, impedance_action
+from force_envs.timing import StepTiming
+from policies.tasks.card import BenchSettings, Workload
+from policies.tasks.registry import card, cards
 
 
-class _StepTimer:
-    """Times every ``ForceEnv.step`` and every ``mj_step`` inside it while active (patches, restored on exit)."""
-
-    def __enter__(self) -> _StepTimer:
-        self.env_s = self.mj_s = 0.0
-        self.steps = 0
-        self.sim_s = 0.0
-        self._mj_step, self._env_step = mujoco.mj_step, env_module.ForceEnv.step
-        timer = self
-
-        def mj_step(m, d, nstep=1):
-            t = time.perf_counter()
-            timer._mj_step(m, d, nstep=nstep)
-            timer.mj_s += time.perf_counter() - t
-
-        def env_step(env, action):
-            t = time.perf_counter()
-            out = timer._env_step(env, action)
-            timer.env_s += time.perf_counter() - t
-            timer.steps += 1
-            timer.sim_s += env.dt
-            return out
-
-        env_module.mujoco.mj_step = mj_step
-        env_module.ForceEnv.step = env_step
-        return self
-
-    def __exit__(self, *exc) -> None:
-        env_module.mujoco.mj_step = self._mj_step
-        env_module.ForceEnv.step = self._env_step
-
-    def figures(self) -> dict:
-        return {
-            "env_steps_per_s": self.steps / self.env_s,
-            "sim_s_per_wall_s": self.sim_s / self.env_s,
-            "raw_sim_s_per_wall_s": self.sim_s / self.mj_s,
-            "ratio_env_to_raw": self.env_s / self.mj_s,
-        }
+def _timed(env: gym.Env) -> StepTiming:
+    """Start timing ``env``'s steps through its timing hook (:mod:`force_envs.timing`); returns the accumulator."""
+    timing = env.unwrapped.timing = StepTiming()
+    return timing
 
 
 class _Tape(gym.Wrapper):
@@ -112,8 +82,8 @@ def bench_teacher(task: str, robot: str, episodes: int) -> tuple[dict, _Tape]:
 
     run, env, successes = record(task, robot, episodes, seed=0)
     tape = _Tape(env)
-    with _StepTimer() as timer:
-        run(tape)
+    timer = _timed(env)
+    run(tape)
     row = {
         "task": task,
         "robot": robot,
@@ -148,9 +118,9 @@ def bench_replay(task: str, tape: _Tape, control_hz: float) -> dict:
         )
         a = impedance_action(command)
         actions.append(np.r_[a, tape.actions[i][-1]].astype(np.float32) if gripper else a)
-    with _StepTimer() as timer:
-        for a in actions:
-            env.step(a)
+    timer = _timed(env)
+    for a in actions:
+        env.step(a)
     robot = spec.kwargs.get("robot", "jaco")
     return {
         "task": task,
@@ -162,62 +132,43 @@ def bench_replay(task: str, tape: _Tape, control_hz: float) -> dict:
     }
 
 
-def bench_polish(robot: str, control_hz: float, steps: int) -> dict:
-    """Time ``steps`` env steps of a stroke in contact, and the ``mj_step`` calls inside them."""
-    env = gym.make(
-        "force_envs/Polish-v0", robot=robot, control="impedance", control_hz=control_hz, max_episode_seconds=1e6
-    )
-    base = env.unwrapped
-    obs, _ = env.reset(seed=0, options={"path_angle": 0.0})
-    task = base.task
-    pts, normals = task.path(0.0, n=steps)
-    up = np.array([0.0, 0.0, 1.0])
-    # TCP targets 4 mm into the surface (sphere pad: TCP = p + r (n - z) touches at p), plus a 5 N push.
-    actions = [
-        impedance_action(
-            ImpedanceCommand(
-                pos=p + task.pad_radius * (n - up) - 0.004 * n,
-                quat=obs["tcp_quat"],
-                stiffness_pos=[1500, 1500, 1500],
-                wrench=np.r_[-5.0 * n, 0, 0, 0],
-            )
-        )
-        for p, n in zip(pts, normals, strict=True)
-    ]
-    for _ in range(int(control_hz)):  # one second to settle into contact at the path start
-        env.step(actions[0])
+def bench_workload(task: str, workload: Workload, robot: str, control_hz: float, steps: int) -> dict:
+    """Time ``steps`` env steps of a card's scripted ``workload`` (and the ``mj_step`` calls inside them)."""
+    env, actions = workload(robot, control_hz, steps)
     contact = 0
-    with _StepTimer() as timer:
-        for a in actions:
-            contact += env.step(a)[4]["in_contact"]
+    timer = _timed(env)
+    for a in actions:
+        contact += bool(env.step(a)[4].get("in_contact", False))
+    env.close()
     return {
-        "task": "polish",
+        "task": task,
         "robot": robot,
         "control_hz": control_hz,
         "workload": "stroke",
         "steps": timer.steps,
         **timer.figures(),
-        "contact_fraction": contact / steps,
+        "contact_fraction": contact / len(actions),
     }
 
 
-#: The tasks ``--all`` times: one teacher per env (Door's two mechanisms both), Polish by its stroke.
-ALL_TASKS = ("polish", "peg_in_hole", "iron", "door_push_bar", "door_lever_handle", "button", "glue", "box_pick")
 VECTOR_ID = "force_envs/Polish-v0"
 #: delta_pose action leading the target down into the workpiece (the pad presses ~30 N at the lead limit).
 _PRESS = np.array([0.0, 0.0, -0.3, 0.0, 0.0, 0.0], dtype=np.float32)
 _VECTOR_KW = {"control": "delta_pose", "control_hz": 20.0, "max_episode_seconds": 1e6}
 
 
-def bench_task(task: str, steps: int, episodes: int) -> list[dict]:
-    """The rows of one task: Polish's stroke at 20 Hz and the teacher's 125 Hz, or teacher + 20 Hz replay, for
-    each robot."""
-    if task == "polish":
-        return [bench_polish(r, hz, steps) for r in ("jaco", "floating") for hz in (20.0, 125.0)]
+def bench_task(task: str, steps: int, demos: int) -> list[dict]:
+    """The rows of one task, for each robot: its card's workload at each of its rates (Polish: a stroke at 20 Hz
+    and 125 Hz), or its teacher at its own rate and the first demonstration replayed at the card's replay rate
+    (20 Hz; a teacher key without a card: 20 Hz)."""
+    bench = card(task).bench if task in cards() else BenchSettings()
+    robots = ("jaco", "floating")
+    if bench.workload is not None:
+        return [bench_workload(task, bench.workload, r, hz, steps) for r in robots for hz in bench.workload_rates]
     rows = []
-    for robot in ("jaco", "floating"):
-        row, tape = bench_teacher(task, robot, episodes)
-        rows += [row, bench_replay(task, tape, 20.0)]
+    for robot in robots:
+        row, tape = bench_teacher(task, robot, demos)
+        rows += [row, bench_replay(task, tape, bench.replay_hz)]
     return rows
 
 
@@ -327,7 +278,7 @@ def main(argv: list[str] | None = None) -> dict:
     )
     parser.add_argument("--task", choices=sorted(TEACHERS), default="polish", help="task whose env is timed")
     parser.add_argument(
-        "--all", action="store_true", help=f"time every task ({', '.join(ALL_TASKS)}) and the vector envs, one table"
+        "--all", action="store_true", help="time every task with a card (policies.tasks) and the vector envs, one table"
     )
     parser.add_argument(
         "--section",
@@ -355,7 +306,7 @@ def main(argv: list[str] | None = None) -> dict:
         raise SystemExit(f"--num-envs must be >= 2, got {args.num_envs}")
     if args.vector_repeats < 1:
         raise SystemExit(f"--vector-repeats must be >= 1, got {args.vector_repeats}")
-    tasks = ALL_TASKS if args.all else (args.task,)
+    tasks = list(cards()) if args.all else [args.task]
     rows = [row for task in tasks for row in bench_task(task, args.steps, args.demos)]
     vector = bench_vector(args.num_envs, args.vector_steps, args.vector_repeats) if args.all else []
     print_table(rows, vector)

@@ -20,7 +20,8 @@ from demos.recorder import load_dataset
 from demos.teachers import TEACHERS
 from force_envs.atomic_file import write_json
 from force_envs.cli.common import task_argument
-from policies.tasks.registry import PolicySpec, get_policy, policies_of
+from policies.tasks.card import PolicySpec
+from policies.tasks.registry import get_policy, policies_of
 
 
 def load_datasets(spec: PolicySpec, root: str | Path) -> dict[str, Any]:

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 import time
 from pathlib import Path
 
@@ -28,7 +29,7 @@ from force_envs.atomic_file import write_json
 from policies.matrix import LocalBackend, RayBackend
 from policies.rl.compare import Comparison, compare, plot_curves, summary_rows
 from policies.rl.resample import AGENT_HZ
-from policies.rl.tasks import RL_TASKS
+from policies.rl.setup import rl_tasks
 from policies.rl.training import METHODS
 
 
@@ -45,9 +46,10 @@ def format_summary(rows: list[dict], lfd: dict, teacher: dict) -> str:
 
 
 def main(argv: list[str] | None = None) -> dict:
+    os.environ.setdefault("MPLBACKEND", "Agg")  # the curves headless unless the user chose a backend
     parser = argparse.ArgumentParser(prog="force-envs rl-compare", description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--task", choices=sorted(RL_TASKS), required=True, help="task (its teacher's key)")
+    parser.add_argument("--task", choices=rl_tasks(), required=True, help="task (its teacher's key)")
     parser.add_argument("--methods", nargs="+", choices=METHODS, default=list(METHODS), help="methods to run")
     parser.add_argument("--seeds", type=int, default=3, help="seeds per method (0 .. N-1)")
     parser.add_argument("--steps", type=int, default=30000, help="env steps of training per run")

@@ -22,7 +22,7 @@ from demos.recorder import load_dataset
 from demos.teachers import TEACHERS
 from force_envs.atomic_file import write_json
 from policies.rl.resample import AGENT_HZ
-from policies.rl.tasks import RL_TASKS, rl_task
+from policies.rl.setup import rl_task, rl_tasks
 from policies.rl.training import METHODS, train_agent
 
 
@@ -38,7 +38,7 @@ def format_curve(result: dict) -> str:
 def main(argv: list[str] | None = None) -> dict:
     parser = argparse.ArgumentParser(prog="force-envs train", description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--task", choices=sorted(RL_TASKS), required=True, help="task (its teacher's key)")
+    parser.add_argument("--task", choices=rl_tasks(), required=True, help="task (its teacher's key)")
     parser.add_argument("--method", choices=METHODS, required=True, help="scratch, or a warm start")
     parser.add_argument("--data", default="datasets",
                         help="datasets root holding the task's teacher demos (fixes the robot and variant)")

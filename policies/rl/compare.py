@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 
 from policies.evaluation import evaluate_teacher
-from policies.rl.tasks import RLTask, rl_task
+from policies.rl.setup import RLTask, rl_task
 from policies.rl.training import EVAL_SEED, METHODS, SACSettings, evaluate, train_agent
 
 
@@ -103,7 +103,7 @@ def compare(c: Comparison, backend: Any, quiet: bool = False, overwrite: bool = 
     dataset = _dataset(c)
     c.work_dir.mkdir(parents=True, exist_ok=True)
     base = rl.fit_base(dataset, seed=0)
-    base_file = policies.save(base, c.work_dir / f"{c.task}-{rl.base}.npz", label=rl.spec.key)
+    base_file = policies.save(base, c.work_dir / f"{c.task}-{rl.spec.name}.npz", label=rl.spec.key)
     jobs = [(c, m, s, str(base_file)) for m in c.methods for s in range(c.seeds)]
     runs = backend.map(_train, jobs, desc=f"rl {c.task}", quiet=quiet)
     return {
@@ -154,9 +154,6 @@ def summary_rows(result: dict[str, Any], at_steps: Sequence[int]) -> list[dict[s
 def plot_curves(result: dict[str, Any], path: Path) -> str:
     """Success rate and each main metric vs env steps: per method the mean over seeds, shaded from the lowest to the
     highest seed; dashed lines for the LfD policy and the teacher."""
-    import matplotlib
-
-    matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     from policies.experiments import save_figure

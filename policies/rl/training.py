@@ -52,7 +52,7 @@ from policies.protocol import TaskPolicy, rollout
 from policies.rl.demos import DemoReplay, replay_demos, seed_replay_buffer
 from policies.rl.resample import AGENT_HZ
 from policies.rl.residual import ResidualWrapper
-from policies.rl.tasks import RLTask
+from policies.rl.setup import RLTask
 
 METHODS = ("scratch", "bc", "demo_replay", "residual")
 #: The agent's action mode for the non-residual methods (the RL default of the envs).

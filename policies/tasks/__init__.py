@@ -1,7 +1,3 @@
-"""Per-task skill policies, one package per task (``policies/tasks/<task>/``: ``data.py`` episodes -> training
-arrays, ``fit.py``, ``policy.py``, ``experiments.py``), and the registry that finds them
-(:mod:`policies.tasks.registry`)."""
-
-from policies.tasks.registry import PolicySpec, all_policies, experiments, get_policy, policies_of, registered_tasks
-
-__all__ = ["PolicySpec", "all_policies", "experiments", "get_policy", "policies_of", "registered_tasks"]
+"""Per-task skill policies, one package per task (``policies/tasks/<task>/``: ``card.py`` the task's card,
+``data.py`` episodes -> training arrays, ``fit.py``, ``policy.py``, ``experiments.py``), the card type
+(:mod:`policies.tasks.card`) and the registry built from the cards (:mod:`policies.tasks.registry`)."""

@@ -24,11 +24,13 @@ from policies.evaluation import evaluate_policy
 from policies.experiments import Context
 from policies.models import quaternion
 from policies.protocol import Observation
+from policies.rl.resample import agent_stride
 from policies.skills.hsmm_contact_stiffness.policy import HSMMSkillPolicy, SkillState
-from policies.tasks.registry import PolicySpec
+from policies.tasks.card import PolicySpec
 
-#: The env's episode metrics -> the docs/design.md keys of Tables I-II.
-TABLE_KEYS = {"pos_rmse": "rmse_pos_m", "rot_rmse_deg": "rmse_rot_deg", "force_rmse_demo": "rmse_force_n"}
+#: Tables I-II's metrics: the docs/design.md result key -> the env's episode metric (Button's and the lever-handle
+#: Door's cards report these).
+TABLE_METRICS = {"rmse_force_n": "force_rmse_demo", "rmse_pos_m": "pos_rmse", "rmse_rot_deg": "rot_rmse_deg"}
 
 
 class PolicyTrace:
@@ -80,7 +82,7 @@ def table_row(
     traced = PolicyTrace(policy)
     evaluated = dataclasses.replace(spec, reset_options=lambda i: {"reference": reference})
     ev, _ = evaluate_policy(evaluated, traced, episodes, seed=seed, robot=context.robot, quiet=context.quiet)
-    ours = {new: float(ev.metrics[old]) for old, new in TABLE_KEYS.items()}
+    ours = {key: float(ev.metrics[source]) for key, source in TABLE_METRICS.items()}
     ours["success_rate"] = ev.success_rate
     return ours, traced
 
@@ -93,6 +95,19 @@ def variant(spec: PolicySpec) -> dict[str, Any]:
 def reference_of(dataset: Any) -> DemoReference:
     """The demonstrations of a Minari dataset as the env's RMSE reference."""
     return reference_from_episodes(dataset.iterate_episodes())
+
+
+def demo_reference(dataset: Any, control_hz: float) -> dict[str, Any]:
+    """Seed 003 Tables I-II's reference (the demos) sampled at ``control_hz``, as the ``reference`` reset option
+    of Button-v0 and Door-v0 (an RL agent acting at ``control_hz`` is measured against the same demonstrations).
+
+    A reference row ``k`` is the state after control step ``k + 1`` (:mod:`force_envs.reference`); at ``r`` demo
+    steps per control step that is demo row ``(k + 1) r - 1``.
+    """
+    full = reference_of(dataset)
+    r = agent_stride(1.0 / dataset.recover_environment().unwrapped.dt, control_hz)
+    pick = lambda arrays: tuple(a[r - 1 :: r] for a in arrays)  # noqa: E731
+    return {"reference": DemoReference(pick(full.pos), pick(full.quat), pick(full.force))}
 
 
 def tool_frame(quat: np.ndarray, world: np.ndarray) -> np.ndarray:
@@ -110,9 +125,6 @@ def plot_reproduction(
     """Figs. 4-6 of seed 003: TCP position and orientation angle, force, and stiffness per base axis of one
     reproduction (measured and commanded) over the demonstrations, the times whose most likely state is a contact
     state of that axis (``contact (N, 3)`` bool, e.g. eta > 0.5) shaded (Fig. 6 shows the x axis)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     t = _demo_time(len(trace["pos"]), dt)
@@ -169,9 +181,6 @@ def plot_tool_z(
 ) -> None:
     """Figs. 7-8 of seed 003: the TCP height z and the force along tool z of one reproduction per condition over
     the demonstrations."""
-    import matplotlib
-
-    matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     fig, axes = plt.subplots(2, len(traces), figsize=(3.2 * len(traces), 6), sharex=True, squeeze=False)

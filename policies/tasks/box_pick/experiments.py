@@ -47,6 +47,9 @@ ROBUSTNESS = ({"box_mass": 0.1}, {"box_mass": 0.6}, {"placement_noise": 0.01})
 #: seed 004 Fig. 9's unseen arrangement.
 FIG9_ARRANGEMENT = ("p11", "p12", "p21")
 
+#: BoxPick-v0's metrics: result key -> the env's episode metric (the card's mapping).
+METRICS = {"completion_time_s": "completion_time", "touches_mean": "touches", "disturbed_rate": "boxes_disturbed"}
+
 
 class TrackedPolicy:
     """Delegates to a :class:`BoxPickPolicy` and keeps each episode's final :class:`Execution` (for the failure
@@ -101,11 +104,13 @@ def evaluate_arrangement(
 ) -> tuple[Row, list[Episode], list[Execution]]:
     """One row: ``episodes`` seeded episodes (seeds ``seed + i``) of ``arrangement`` under ``variant``; also the
     episodes (their traces from :func:`_step_record`) and the policy's final states."""
-    from policies.tasks.box_pick import POLICIES
+    from policies.tasks.registry import get_policy
 
     tracked = TrackedPolicy(policy)
     kwargs = {"arrangement": arrangement, **dict(variant or {})}
-    ev, done = evaluate_policy(POLICIES[0], tracked, episodes, seed, ctx.robot, kwargs, _step_record, quiet=True)
+    ev, done = evaluate_policy(
+        get_policy(TASK, "skill_tree"), tracked, episodes, seed, ctx.robot, kwargs, _step_record, quiet=True
+    )
     states = tracked.close()
     names = figures.skill_names(policy.tree)
     failures = Counter(
@@ -113,10 +118,8 @@ def evaluate_arrangement(
     )
     ours = {
         "success_rate": ev.success_rate,
-        "touches_mean": ev.metrics["touches"],
-        "completion_time_s": ev.metrics["completion_time"],
+        **{key: ev.metrics[source] for key, source in METRICS.items()},
         "peak_force_n": float(np.mean([max(step[3] for step in e.trace) for e in done])),
-        "disturbed_rate": ev.metrics["boxes_disturbed"],
     }
     extra = {
         "seen": arrangement in PAPER_ARRANGEMENTS,

@@ -86,8 +86,9 @@ CONDITIONS = (
 
 
 def run(context: Context) -> list[Row]:
-    from policies.tasks.button import POLICIES
+    from policies.tasks.registry import card
 
+    specs = card(TASK).policies
     dataset = context.dataset(TASK, 2 if context.quick else DEMOS)
     reference = reference_of(dataset)
     forceless, _ = demonstration_sequences(dataset.iterate_episodes(), with_force=False)
@@ -98,7 +99,7 @@ def run(context: Context) -> list[Row]:
     }
     episodes = 1 if context.quick else REPRODUCTIONS
     rows, traces = [], []
-    for spec, c in zip(POLICIES, CONDITIONS, strict=True):
+    for spec, c in zip(specs, CONDITIONS, strict=True):
         seqs = sequences if c.with_force else forceless
         policy = hsmm_fit.skill_policy(models[c.with_force], seqs, reference_quat, c.select_stiffness, POS_STD)
         ours, trace = table_row(spec, policy, reference, episodes, context, context.seed + EVAL_SEED_OFFSET)
@@ -118,7 +119,7 @@ def run(context: Context) -> list[Row]:
         )
     path = context.plot("button_table2_tool_z.png")
     if path is not None:
-        plot_tool_z(path, traces, reference, 1.0 / POLICIES[0].control_hz)
+        plot_tool_z(path, traces, reference, 1.0 / specs[0].control_hz)
     return rows
 
 

@@ -174,9 +174,6 @@ def moved_offsets(base: np.ndarray, n: int) -> list[np.ndarray]:
 
 
 def _plot(path: Any, sweep: list[dict[str, float]]) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(figsize=(4.5, 3.5))
@@ -259,6 +256,15 @@ def run_execution(context: Context) -> list[Row]:
         _plot(path, sweep)
     return sorted(rows, key=lambda row: ROWS.index(row.label))
 
+
+#: Glue-v0's metrics: result key -> the env's episode metric (the card's mapping; the experiment's own
+#: ``impact_force_n`` and process force come from the recorded trace, see the module docstring).
+METRICS = {
+    "force_rmse_n": "force_rmse",
+    "path_error_m": "path_error",
+    "glue_coverage_fraction": "glue_coverage",
+    "env_impact_force_n": "impact_force",
+}
 
 EXECUTION = Experiment(
     name="glue_execution",

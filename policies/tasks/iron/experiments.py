@@ -21,8 +21,16 @@ from policies.evaluation import evaluate_policy, evaluate_teacher
 from policies.experiments import Context, Experiment, Row
 from policies.models.pd_mixture import PDMixture
 from policies.skills.pd_mixture_force_profile.policy import ForceProfilePDPolicy, stiffness_axes
-from policies.tasks.iron import POLICIES
 
+TASK = "iron"
+#: Iron-v0's task metrics: result key -> the env's episode metric (the card's mapping; ``iron_task`` reports them).
+METRICS = {
+    "pressed_fraction": "pressed_fraction",
+    "progress_fraction": "progress",
+    "path_error_m": "path_error",
+    "mean_force_forward_n": "mean_force_forward",
+    "mean_force_backward_n": "mean_force_backward",
+}
 #: (label, table_offset) of seed 001 Figs. 4 and 7.
 FIG7_CASES: tuple[tuple[str, float | None], ...] = (("table_0", 0.0), ("table_minus_5cm", -0.05), ("no_table", None))
 FIG7_SECONDS = 12.0  # the span of seed 001 Fig. 7
@@ -33,7 +41,9 @@ EVAL_SEED = 100  # evaluation episodes use env seeds context.seed + EVAL_SEED + 
 def _policy(context: Context, name: str) -> ForceProfilePDPolicy:
     """Fit ``name`` on the seed 001 protocol's datasets: 6 kinesthetic and 3 force demonstrations (sec. 3.1;
     quick: 3 and 1)."""
-    spec = next(p for p in POLICIES if p.name == name)
+    from policies.tasks.registry import get_policy
+
+    spec = get_policy(TASK, name)
     n_pos, n_force = (3, 1) if context.quick else (6, 3)
     datasets = {"iron_positional": context.dataset("iron_positional", n_pos), "iron": context.dataset("iron", n_force)}
     return spec.fit_from(datasets, seed=context.seed)
@@ -158,9 +168,6 @@ def _plot_fig7(context: Context, curves: Mapping[str, np.ndarray], z_ref: float)
     path = context.plot("iron_fig7.png")
     if path is None:
         return
-    import matplotlib
-
-    matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     fig, axes = plt.subplots(1, 3, figsize=(13, 3.6), sharex=True)
@@ -194,6 +201,8 @@ def stiffness_split(stiffness: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 def run_stiffness(context: Context) -> list[Row]:
     """Seed 001 sec. 3.3.1 and Fig. 10: the learned ``K_i``; the paper finds them stiff vertically and soft
     horizontally ("nearly flat ellipsoids")."""
+    from policies.tasks.registry import get_policy
+
     policy = _policy(context, "position_force")
     systems = policy.model.position
     k_v, k_h = stiffness_split(systems.stiffness)
@@ -208,7 +217,7 @@ def run_stiffness(context: Context) -> list[Row]:
         "paper_claim": "vertical stiff, horizontal soft (elongated stiffness ellipsoids, Fig. 10)",
         "covariance_ratio_horizontal_vertical": float(np.median(cov_h / cov_v)),
         "ratio_per_state": (k_v / k_h).round(3).tolist(),
-        "k_range_n_per_m": list(POLICIES[0].fit.keywords["k_range"]),
+        "k_range_n_per_m": list(get_policy(TASK, "position_force").fit.keywords["k_range"]),
     }
     _plot_stiffness(context, policy)
     return [Row("learned", {}, n_pos, ours, {}, extra)]
@@ -228,9 +237,6 @@ def _plot_stiffness(context: Context, policy: ForceProfilePDPolicy) -> None:
     path = context.plot("iron_stiffness.png")
     if path is None:
         return
-    import matplotlib
-
-    matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     systems = policy.model.position
@@ -261,28 +267,31 @@ TEACHER_EPISODES = 5  # the Iron teacher records 6 kinesthetic demos per episode
 def run_task(context: Context) -> list[Row]:
     """The ironing task's own success (pressed-state map, progress, path error) for both policies and the teacher
     on the same seeded episodes (20 each for the policies; the teacher on the first :data:`TEACHER_EPISODES`)."""
+    from policies.tasks.registry import card
+
     episodes = 1 if context.quick else 20
     seed = context.seed + EVAL_SEED
     rows = []
-    for spec in POLICIES:
+    specs = card(TASK).policies
+    for spec in specs:
         policy = _policy(context, spec.name)
         evaluation, _ = evaluate_policy(spec, policy, episodes, seed, context.robot, quiet=context.quiet)
         rows.append(_task_row(spec.name, episodes, evaluation.success_rate, evaluation.metrics))
     n_teacher = 1 if context.quick else TEACHER_EPISODES
-    teacher = evaluate_teacher(POLICIES[0], n_teacher, seed, context.robot)
+    teacher = evaluate_teacher(specs[0], n_teacher, seed, context.robot)
     rows.append(_task_row("teacher", n_teacher, teacher.success_rate, teacher.metrics))
     return rows
 
 
 def _task_row(label: str, episodes: int, success: float, metrics: Mapping[str, float]) -> Row:
-    keep = ("pressed_fraction", "progress", "path_error", "mean_force_forward", "mean_force_backward")
-    return Row(label, {}, episodes, {"success_rate": success}, {}, {k: metrics.get(k) for k in keep})
+    """``iron_task``'s row: the success, and the task's :data:`METRICS` as row fields (the paper prints none)."""
+    return Row(label, {}, episodes, {"success_rate": success}, {}, {k: metrics.get(v) for k, v in METRICS.items()})
 
 
 EXPERIMENTS: tuple[Experiment, ...] = (
     Experiment(
         "iron_fig7",
-        "iron",
+        TASK,
         "001",
         "sec. 3.2, eq. 10, Figs. 4 and 7",
         "eq. 10 force profile (A = 25 N) tracked with the table at, 5 cm below and without, learned stiffness",
@@ -290,7 +299,7 @@ EXPERIMENTS: tuple[Experiment, ...] = (
     ),
     Experiment(
         "iron_stiffness",
-        "iron",
+        TASK,
         "001",
         "sec. 3.3.1, Fig. 10",
         "learned stiffness along the ironing stroke (eq. 4): vertical over horizontal",
@@ -298,7 +307,7 @@ EXPERIMENTS: tuple[Experiment, ...] = (
     ),
     Experiment(
         "iron_task",
-        "iron",
+        TASK,
         "001",
         "sec. 3.3",
         "ironing success (pressed-state map) with and without the force profile, beside the teacher",

@@ -29,11 +29,19 @@ from demos.teachers import TEACHERS, Recording
 from policies.evaluation import evaluate_policy, evaluate_teacher
 from policies.experiments import Context, Experiment, Row
 from policies.protocol import Episode
+from policies.tasks.card import PolicySpec
 from policies.tasks.peg_in_hole.data import insertion_data, tip_torque, tool_angvel
 from policies.tasks.peg_in_hole.fit import TASK, fit_adjustment_gmm
 from policies.tasks.peg_in_hole.policy import CONTROLLERS, PegInHolePolicy
-from policies.tasks.registry import PolicySpec
 
+#: Table 2's metrics: result key -> the env's episode metric (the card's mapping; the rows average them over the
+#: trials, completion time over the successful ones).
+METRICS = {
+    "completion_time_s": "completion_time",
+    "contact_force_mean_n": "contact_force_mean",
+    "contact_force_std_n": "contact_force_std",
+    "energy_j": "energy",
+}
 #: Seed 000 Table 2 (peg 1 / hole 1): success %, completion time s, contact force mean (std) N, energy J.
 PAPER_TABLE2 = {
     "A": (64, 20.1, 8.5, 4.5, 1847),
@@ -50,16 +58,16 @@ PAPER_TABLE3 = {
     "hole5": ("peg2_hole5", (88, 14.1, 11.1, 5.7, 1464)),
     "hole6": ("peg3_hole6", (76, 14.5, 11.7, 6.1, 1531)),
 }
-METRICS = ("success_rate", "completion_time_s", "contact_force_mean_n", "contact_force_std_n", "energy_j")
 #: Clearance scales of the full runs: the env's default and the paper's real clearances.
 SCALES = (4.0, 1.0)
 DEMOS = 20
 
 
 def paper_metrics(values: Sequence[float]) -> dict[str, float]:
-    """A paper row (success %, time s, force mean N, force std N, energy J) under the :data:`METRICS` keys."""
-    success, time_s, f_mean, f_std, energy = values
-    return dict(zip(METRICS, (success / 100.0, time_s, f_mean, f_std, energy), strict=True))
+    """A paper row (success %, time s, force mean N, force std N, energy J) under the result keys (``success_rate``
+    and :data:`METRICS`)."""
+    success, *rest = values
+    return dict(zip(["success_rate", *METRICS], (success / 100.0, *rest), strict=True))
 
 
 def trial_grid(n_side: int = 5) -> list[dict[str, Any]]:
@@ -120,13 +128,11 @@ def row_metrics(infos: Sequence[Mapping[str, Any]]) -> dict[str, float]:
         return float(np.mean(finite)) if finite else float("nan")
 
     success = [bool(i.get("is_success", False)) for i in infos]
-    return {
-        "success_rate": float(np.mean(success)),
-        "completion_time_s": mean([i["completion_time"] for i, s in zip(infos, success, strict=True) if s]),
-        "contact_force_mean_n": mean([i["contact_force_mean"] for i in infos]),
-        "contact_force_std_n": mean([i["contact_force_std"] for i in infos]),
-        "energy_j": mean([i["energy"] for i in infos]),
-    }
+    out = {"success_rate": float(np.mean(success))}
+    for key, source in METRICS.items():
+        counted = [i for i, s in zip(infos, success, strict=True) if s] if key == "completion_time_s" else infos
+        out[key] = mean([i[source] for i in counted])
+    return out
 
 
 def phase_trace(obs: Mapping[str, np.ndarray], info: Mapping[str, Any]) -> tuple[float, float]:
@@ -161,9 +167,9 @@ def _evaluate(
 
 
 def _grid_spec(controller: str, grid: list[dict[str, Any]]) -> PolicySpec:
-    from policies.tasks.peg_in_hole import POLICIES
+    from policies.tasks.registry import get_policy
 
-    spec = next(s for s in POLICIES if s.name == controller)
+    spec = get_policy(TASK, controller)
     return dataclasses.replace(spec, reset_options=lambda i: grid[i % len(grid)], teacher=grid_teacher(grid))
 
 
@@ -212,9 +218,6 @@ def _plot_fig15(
     path = context.plot(f"peg_fig15_clearance{scale:g}.png")
     if path is None:
         return
-    import matplotlib
-
-    matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     from matplotlib.patches import Ellipse
 

@@ -32,9 +32,9 @@ PAPER = {"rmse_pos_m": 0.023, "rmse_rot_deg": 2.874, "rmse_force_n": 6.547}
 
 
 def run(context: Context) -> list[Row]:
-    from policies.tasks.door.lever_handle import POLICIES
+    from policies.tasks.registry import get_policy
 
-    spec = POLICIES[0]
+    spec = get_policy(TASK, "hsmm")
     dataset = context.dataset(TASK, 2 if context.quick else DEMOS)
     reference = reference_of(dataset)
     sequences, reference_quat = demonstration_sequences(dataset.iterate_episodes())

@@ -25,8 +25,10 @@ import numpy as np
 from demos.teachers import record
 from policies.evaluation import evaluate_policy
 from policies.experiments import Context, Experiment, Row
-from policies.tasks.door.push_bar import POLICIES
 
+TASK = "door_push_bar"
+#: The push-bar door's metrics: result key -> the env's episode metric (the card's mapping).
+METRICS = {"unlatch_time_s": "time_to_unlatch", "peak_force_n": "peak_force"}
 STALL_SPEED = 0.01  # m/s
 EVAL_SEED = 100  # evaluation episodes use env seeds context.seed + EVAL_SEED + i, never a demonstration's
 
@@ -65,7 +67,7 @@ class _StepTrace(gym.Wrapper):
 
 def door_metrics(finals: Sequence[Mapping[str, Any]], traces: Sequence[Sequence[tuple[float, ...]]]) -> dict:
     """The four metrics of the module docstring over episodes (final infos and per-step records)."""
-    unlatch = [float(f["time_to_unlatch"]) for f in finals if np.isfinite(f["time_to_unlatch"])]
+    unlatch = [float(f[METRICS["unlatch_time_s"]]) for f in finals if np.isfinite(f[METRICS["unlatch_time_s"]])]
     stall = []
     for trace in traces:
         a = np.asarray(trace)
@@ -73,7 +75,7 @@ def door_metrics(finals: Sequence[Mapping[str, Any]], traces: Sequence[Sequence[
     return {
         "success_rate": float(np.mean([bool(f["is_success"]) for f in finals])),
         "unlatch_time_s": float(np.mean(unlatch)) if unlatch else float("nan"),
-        "peak_force_n": float(np.mean([f["peak_force"] for f in finals])),
+        "peak_force_n": float(np.mean([f[METRICS["peak_force_n"]] for f in finals])),
         "stall_fraction": float(np.mean(stall)),
     }
 
@@ -89,13 +91,15 @@ def run_door(context: Context) -> list[Row]:
     episodes = 1 if context.quick else 20
     seed = context.seed + EVAL_SEED
     rows, curves = [], {}
-    for spec in POLICIES:
+    from policies.tasks.registry import card
+
+    for spec in card(TASK).policies:
         policy = spec.fit_from(datasets, seed=context.seed)
         _, done = evaluate_policy(spec, policy, episodes, seed, context.robot, on_step=step_record, quiet=context.quiet)
         traces = [e.trace for e in done]
         curves[spec.name] = traces[0]
         rows.append(Row(spec.name, {"mechanism": "push_bar"}, episodes, door_metrics([e.info for e in done], traces)))
-    run, env, _ = record("door_push_bar", context.robot, episodes, seed)
+    run, env, _ = record(TASK, context.robot, episodes, seed)
     wrapped = _StepTrace(env)
     try:
         run(wrapped)
@@ -117,9 +121,6 @@ def _plot(context: Context, curves: Mapping[str, Sequence[tuple[float, ...]]]) -
     path = context.plot("door_push_bar.png")
     if path is None:
         return
-    import matplotlib
-
-    matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     fig, (speed_ax, angle_ax) = plt.subplots(2, 1, figsize=(9, 6), sharex=True)
@@ -139,13 +140,11 @@ def _plot(context: Context, curves: Mapping[str, Sequence[tuple[float, ...]]]) -
     plt.close(fig)
 
 
-EXPERIMENTS: tuple[Experiment, ...] = (
-    Experiment(
-        "door_push_bar",
-        "door_push_bar",
-        "001",
-        "sec. 3.4, Figs. 12-15",
-        "push-bar door with and without the force profile, beside the teacher",
-        run_door,
-    ),
+DOOR_PUSH_BAR = Experiment(
+    "door_push_bar",
+    TASK,
+    "001",
+    "sec. 3.4, Figs. 12-15",
+    "push-bar door with and without the force profile, beside the teacher",
+    run_door,
 )
