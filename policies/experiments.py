@@ -17,7 +17,8 @@ from __future__ import annotations
 import hashlib
 import json
 import math
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -192,13 +193,37 @@ def cached_dataset(
     env_kwargs = dict(env_kwargs or {})
     root = Path(data_root) / _settings_dir(task, robot, episodes, seed, env_kwargs, options)
     dataset_id = TEACHERS[task].dataset_id
-    if (root / dataset_id).exists():
-        return load_dataset(dataset_id, root)
-    if not quiet:
-        print(f"recording {episodes} {task} demos ({robot}, seed {seed}) into {root}", flush=True)
-    run, env, _ = record(task, robot, episodes, seed, env_kwargs, **options)
+    with _exclusive(root):  # another process recording the same settings finishes first; this one then loads it
+        if (root / dataset_id).exists():
+            return load_dataset(dataset_id, root)
+        settings = f"{robot}, seed {seed}" + "".join(f", {k}={v}" for k, v in {**env_kwargs, **options}.items())
+        if not quiet:
+            print(f"recording {task} teacher demonstrations ({settings}) into {root}", flush=True)
+        run, env, successes = record(task, robot, episodes, seed, env_kwargs, **options)
+        try:
+            dataset = write_dataset(env, run, dataset_id, root, description=f"{TEACHERS[task].description}; "
+                                    f"cached by policies.experiments ({settings}, {episodes} demos per setting)")
+        finally:
+            env.close()
+        if not quiet:
+            print(f"recorded {len(successes)} {task} demos, {sum(successes)} successful", flush=True)
+        return dataset
+
+
+@contextmanager
+def _exclusive(folder: Path) -> Iterator[None]:
+    """Hold an exclusive lock on ``folder`` (created if missing) for the block: an advisory ``flock`` on a lock
+    file beside it, released when the block ends or the process dies. Where ``fcntl`` is missing (Windows) it
+    does not lock."""
+    folder.parent.mkdir(parents=True, exist_ok=True)
     try:
-        return write_dataset(env, run, dataset_id, root, description=f"{TEACHERS[task].description}; cached by "
-                             f"policies.experiments ({robot}, {episodes} demos, seed {seed}, {env_kwargs}, {options})")
-    finally:
-        env.close()
+        import fcntl
+    except ImportError:  # pragma: no cover - not POSIX
+        yield
+        return
+    with open(folder.with_name(folder.name + ".lock"), "a") as fh:
+        fcntl.flock(fh, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(fh, fcntl.LOCK_UN)

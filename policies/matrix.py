@@ -38,13 +38,17 @@ class Backend(Protocol):
 
     def map(self, fn: Callable[..., Any], jobs: Sequence[tuple], desc: str, quiet: bool) -> list[Any]: ...
 
+    def close(self) -> None: ...
+
 
 def _single_threaded() -> None:
     os.environ.update(SINGLE_THREAD)
 
 
 class LocalBackend:
-    """``workers`` spawned local processes (``workers=1`` runs in this process)."""
+    """``workers`` spawned local processes (``workers=1`` runs in this process). The pool is started by the first
+    :meth:`map` and kept for the next ones (each worker imports the packages once: ~4 s here), until
+    :meth:`close`."""
 
     name = "local"
 
@@ -52,6 +56,7 @@ class LocalBackend:
         if workers < 1:
             raise ValueError(f"workers must be >= 1, got {workers}")
         self.workers = workers
+        self._pool: ProcessPoolExecutor | None = None
 
     def map(self, fn: Callable[..., Any], jobs: Sequence[tuple], desc: str, quiet: bool) -> list[Any]:
         bar = tqdm(total=len(jobs), desc=desc, disable=True if quiet else None)
@@ -62,14 +67,21 @@ class LocalBackend:
                 bar.update()
             bar.close()
             return out
-        ctx = multiprocessing.get_context("spawn")
-        with ProcessPoolExecutor(self.workers, mp_context=ctx, initializer=_single_threaded) as pool:
-            futures = [pool.submit(fn, *job) for job in jobs]
-            for f in futures:
-                f.add_done_callback(lambda _: bar.update())
-            out = [f.result() for f in futures]
+        if self._pool is None:
+            ctx = multiprocessing.get_context("spawn")
+            self._pool = ProcessPoolExecutor(self.workers, mp_context=ctx, initializer=_single_threaded)
+        futures = [self._pool.submit(fn, *job) for job in jobs]
+        for f in futures:
+            f.add_done_callback(lambda _: bar.update())
+        out = [f.result() for f in futures]
         bar.close()
         return out
+
+    def close(self) -> None:
+        """Stop the worker processes (a later :meth:`map` starts new ones)."""
+        if self._pool is not None:
+            self._pool.shutdown()
+            self._pool = None
 
 
 class RayBackend:
@@ -99,7 +111,8 @@ class RayBackend:
         bar.close()
         return self._ray.get(refs)
 
-    def shutdown(self) -> None:
+    def close(self) -> None:
+        """Disconnect from Ray (and stop the local Ray this backend started)."""
         self._ray.shutdown()
 
 

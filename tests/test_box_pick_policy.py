@@ -24,8 +24,8 @@ ROBOT = "floating"
 
 
 @pytest.fixture(scope="module")
-def data_root(tmp_path_factory) -> object:
-    root = tmp_path_factory.mktemp("box_pick_data")
+def data_root(shared_datasets) -> object:
+    root = shared_datasets
     cached_dataset(root, "box_pick", ROBOT, 2, 0, quiet=True)  # seed 004's demos A and B
     return root
 

@@ -144,8 +144,8 @@ def test_conditions_are_registered_as_table_ii():
 
 
 @pytest.fixture(scope="module")
-def fitted(tmp_path_factory):
-    dataset = cached_dataset(tmp_path_factory.mktemp("button"), "button", "floating", 2, 0, quiet=True)
+def fitted(shared_datasets):
+    dataset = cached_dataset(shared_datasets, "button", "floating", 2, 0, quiet=True)
     sequences, quat = demonstration_sequences(dataset.iterate_episodes())
     model = fit.fit_model(sequences, 10)
     return fit.skill_policy(model, sequences, quat, True, POS_STD)

@@ -23,8 +23,8 @@ def _env() -> gym.Env:
 
 
 @pytest.fixture(scope="module")
-def dataset(tmp_path_factory):
-    return cached_dataset(tmp_path_factory.mktemp("door_lever"), TASK, "floating", 2, 0, quiet=True)
+def dataset(shared_datasets):
+    return cached_dataset(shared_datasets, TASK, "floating", 2, 0, quiet=True)
 
 
 @pytest.fixture(scope="module")

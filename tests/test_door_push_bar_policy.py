@@ -12,8 +12,8 @@ from policies.tasks.registry import experiments, get_policy
 
 
 @pytest.fixture(scope="module")
-def data_root(tmp_path_factory):
-    return tmp_path_factory.mktemp("door_data")
+def data_root(shared_datasets):
+    return shared_datasets
 
 
 @pytest.fixture(scope="module")

@@ -23,8 +23,8 @@ ROBOT = "floating"
 
 
 @pytest.fixture(scope="module")
-def dataset(tmp_path_factory):
-    return cached_dataset(tmp_path_factory.mktemp("glue"), "glue", ROBOT, 1, 0, quiet=True)
+def dataset(shared_datasets):
+    return cached_dataset(shared_datasets, "glue", ROBOT, 1, 0, quiet=True)
 
 
 @pytest.fixture(scope="module")

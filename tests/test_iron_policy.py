@@ -73,8 +73,8 @@ def test_eq7_envelope_scales_the_reproduced_force():
 
 # -- Iron-v0 -------------------------------------------------------------------------------------------------------
 @pytest.fixture(scope="module")
-def data_root(tmp_path_factory):
-    return tmp_path_factory.mktemp("iron_data")
+def data_root(shared_datasets):
+    return shared_datasets
 
 
 @pytest.fixture(scope="module")

@@ -13,19 +13,41 @@ ray = pytest.importorskip("ray", reason="the [scale] extra (CI installs it)")
 
 def _run(tmp_path, data, *backend: str) -> dict:
     out = tmp_path / f"matrix-{backend[0].strip('-')}.json"
-    matrix.main(["--tasks", "polish", "--policies", "lfd", "--seeds", "2", "--episodes", "1", "--robot", "floating",
-                 "--quick", "--data", str(data), "--work", str(tmp_path / backend[0].strip("-")), "--quiet",
-                 "--json", str(out), *backend])
+    matrix.main(
+        [
+            "--tasks",
+            "door_lever_handle",
+            "--policies",
+            "hsmm",
+            "--seeds",
+            "2",
+            "--episodes",
+            "1",
+            "--robot",
+            "floating",
+            "--quick",
+            "--data",
+            str(data),
+            "--work",
+            str(tmp_path / backend[0].strip("-")),
+            "--quiet",
+            "--json",
+            str(out),
+            *backend,
+        ]
+    )
     assert out.with_suffix(".md").read_text().startswith("| task | policy | seed |")
     return json.loads(out.read_text())
 
 
-def test_local_workers_and_ray_give_identical_cells(tmp_path):
-    data = tmp_path / "datasets"
+def test_local_workers_and_ray_give_identical_cells(tmp_path, shared_datasets):
+    data = shared_datasets
     local = _run(tmp_path, data, "--workers", "2")
     on_ray = _run(tmp_path, data, "--ray")
     assert (local["backend"], on_ray["backend"]) == ("local", "ray")
     assert [(c["task"], c["policy"], c["seed"], c["episodes"]) for c in local["cells"]] == [
-        ("polish", "lfd", 0, 1), ("polish", "lfd", 1, 1)]
+        ("door_lever_handle", "hsmm", 0, 1),
+        ("door_lever_handle", "hsmm", 1, 1),
+    ]
     assert local["cells"] == on_ray["cells"]
     assert local["cells"][0]["metrics"] != local["cells"][1]["metrics"]  # the seeds really differ

@@ -40,8 +40,8 @@ def _env(**kw) -> gym.Env:
 
 
 @pytest.fixture(scope="module")
-def data(tmp_path_factory):
-    dataset = cached_dataset(tmp_path_factory.mktemp("peg"), "peg_in_hole", "floating", 2, 0, quiet=True)
+def data(shared_datasets):
+    dataset = cached_dataset(shared_datasets, "peg_in_hole", "floating", 2, 0, quiet=True)
     return insertion_data(dataset.iterate_episodes())
 
 

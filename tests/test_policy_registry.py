@@ -18,8 +18,8 @@ STEPS = 40  # control steps per policy: enough to leave every policy's first pha
 
 
 @pytest.fixture(scope="module")
-def data_root(tmp_path_factory):
-    return tmp_path_factory.mktemp("registry-datasets")
+def data_root(shared_datasets):
+    return shared_datasets
 
 
 @pytest.mark.parametrize("spec", all_policies(), ids=lambda s: s.key)

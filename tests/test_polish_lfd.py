@@ -19,7 +19,7 @@ HELD_OUT = 50.0  # between the demonstrated paths at 40 and 60 degrees
 @pytest.fixture(scope="module")
 def fitted(tmp_path_factory):
     root = tmp_path_factory.mktemp("datasets")
-    run, env, _ = record_polish_demos("floating", list(np.arange(18) * 20.0), 2, seed=11)
+    run, env, _ = record_polish_demos("floating", list(np.arange(18) * 20.0), 1, seed=11)
     ds = write_dataset(env, run, "force_envs/polish/lfd-test-v0", root, description="test")
     return fit_polish_policy(demos_from_episodes(ds.iterate_episodes()))[0]
 

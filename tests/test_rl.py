@@ -23,8 +23,8 @@ BUTTON = rl_task("button")
 
 
 @pytest.fixture(scope="module")
-def data_root(tmp_path_factory):
-    return tmp_path_factory.mktemp("rl_data")
+def data_root(shared_datasets):
+    return shared_datasets
 
 
 @pytest.fixture(scope="module")
@@ -209,7 +209,7 @@ def test_bc_warm_start_trains_from_replayed_demos(button_demos):
 def test_train_cli_writes_the_contract_and_refuses_to_overwrite(button_demos, data_root, tmp_path):
     from force_envs.cli import train
 
-    root = next(p for p in data_root.iterdir() if p.name.startswith("button-"))
+    root = next(p for p in data_root.iterdir() if p.is_dir() and p.name.startswith("button-floating-2ep-"))
     out = tmp_path / "r.json"
     argv = ["--task", "button", "--method", "scratch", "--data", str(root), "--steps", "40", "--eval-every", "40",
             "--eval-episodes", "1", "--quiet", "--json", str(out), "--out", str(tmp_path / "ckpt")]

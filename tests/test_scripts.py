@@ -13,8 +13,19 @@ from force_envs.cli import evaluate, fit, record, reproduce
 
 def test_record_demos_writes_a_dataset_and_refuses_to_overwrite_it(tmp_path):
     out = tmp_path / "figures.json"
-    args = ["--task", "door_lever_handle", "--robot", "floating", "--demos", "2", "--data", str(tmp_path),
-            "--quiet", "--json", str(out)]
+    args = [
+        "--task",
+        "door_lever_handle",
+        "--robot",
+        "floating",
+        "--demos",
+        "2",
+        "--data",
+        str(tmp_path),
+        "--quiet",
+        "--json",
+        str(out),
+    ]
     figures = record.main(args)
     assert figures["episodes"] == 2 and figures["teacher_success"] == 1.0  # the lever teacher: 100 % (README)
     assert figures["control_hz"] == pytest.approx(100.0)
@@ -24,12 +35,26 @@ def test_record_demos_writes_a_dataset_and_refuses_to_overwrite_it(tmp_path):
 
 
 @pytest.fixture(scope="module")
-def polish_quick(tmp_path_factory):
-    """The quick polish_fig12 run: records 4 paths x 2 demos (floating), fits, evaluates 2 held-out paths."""
+def polish_quick(tmp_path_factory, shared_datasets):
+    """The quick polish_fig12 run: records 4 paths x 2 demos (floating; the shared cache), fits, evaluates 2
+    held-out paths."""
     root = tmp_path_factory.mktemp("repro")
     out = root / "r.json"
-    result = reproduce.main(["polish_fig12", "--quick", "--robot", "floating", "--data", str(root / "data"),
-                             "--plots", str(root / "plots"), "--quiet", "--json", str(out)])
+    result = reproduce.main(
+        [
+            "polish_fig12",
+            "--quick",
+            "--robot",
+            "floating",
+            "--data",
+            str(shared_datasets),
+            "--plots",
+            str(root / "plots"),
+            "--quiet",
+            "--json",
+            str(out),
+        ]
+    )
     return root, result, json.loads(out.read_text())
 
 
@@ -42,21 +67,35 @@ def test_reproduce_writes_the_result_contract(polish_quick):
     assert set(lfd) == {"label", "variant", "episodes", "ours", "paper"}
     assert lfd["paper"] == {"in_3sigma_fraction": 0.903, "force_rmse_n": 1.58}
     assert set(lfd["ours"]) == {"in_3sigma_fraction", "force_in_band_fraction", "force_rmse_n", "success_rate"}
-    assert all(0.0 <= r["ours"]["force_in_band_fraction"] <= 1.0 and r["ours"]["force_rmse_n"] > 0
-               for r in written["rows"])
+    assert all(
+        0.0 <= r["ours"]["force_in_band_fraction"] <= 1.0 and r["ours"]["force_rmse_n"] > 0 for r in written["rows"]
+    )
     assert len(written["plots"]) == 3
 
 
-def test_fit_then_evaluate_any_registered_task_through_the_cli(polish_quick, tmp_path):
-    root, _, _ = polish_quick
-    data = next((root / "data").iterdir())  # the cached quick recording
+def test_fit_then_evaluate_any_registered_task_through_the_cli(polish_quick, shared_datasets, tmp_path):
+    data = next(shared_datasets.glob("polish-floating-2ep-seed0-*/"))  # the quick recording polish_quick cached
     fitted = fit.main(["--task", "polish", "--data", str(data), "--out", str(tmp_path / "p")])
     assert fitted["policy_file"].endswith("p.npz")
     with pytest.raises(SystemExit, match="exists"):
         fit.main(["--task", "polish", "--data", str(data), "--out", str(tmp_path / "p")])
     out = tmp_path / "e.json"
-    result = evaluate.main(["--task", "polish", "--policy", str(tmp_path / "p"), "--episodes", "2", "--robot",
-                            "floating", "--no-teacher", "--quiet", "--json", str(out)])
+    result = evaluate.main(
+        [
+            "--task",
+            "polish",
+            "--policy",
+            str(tmp_path / "p"),
+            "--episodes",
+            "2",
+            "--robot",
+            "floating",
+            "--no-teacher",
+            "--quiet",
+            "--json",
+            str(out),
+        ]
+    )
     written = json.loads(out.read_text())
     assert {"task", "policy", "episodes", "seed", "success_rate", "metrics", "per_episode"} <= set(written)
     assert (written["task"], written["policy"], written["episodes"]) == ("polish", "lfd", 2)

@@ -50,8 +50,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     except ValueError as exc:
         raise SystemExit(str(exc)) from None
     finally:
-        if isinstance(backend, RayBackend):
-            backend.shutdown()
+        backend.close()
     out = {"cells": cells, "backend": backend.name}
     table = markdown_table(cells)
     print(table, end="")

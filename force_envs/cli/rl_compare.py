@@ -84,6 +84,8 @@ def main(argv: list[str] | None = None) -> dict:
         result = compare(comparison, backend, quiet=args.quiet, overwrite=args.overwrite)
     except FileExistsError as exc:
         raise SystemExit(f"{exc} (--overwrite)") from exc
+    finally:
+        backend.close()
     at = [s for s in (0, 10_000, 20_000, 30_000) if s <= args.steps] or [0, args.steps]
     rows = summary_rows(result, at)
     result["summary"] = rows
