@@ -3,8 +3,9 @@
 Verbs: ``record`` (teacher demonstrations to Minari), ``fit`` (a registered task policy from them), ``evaluate`` (a
 fitted policy beside the teacher), ``reproduce`` (one paper table or figure end to end), ``matrix`` (tasks x
 policies x seeds, local workers or Ray), ``train`` (RL with stable-baselines3: scratch or a warm start),
-``rl-compare`` (those methods x seeds, learning curves), ``bench`` (speed figures), ``fingerprint`` (check the
-installed physics against the stored teacher fingerprints).
+``rl-compare`` (those methods x seeds, learning curves), ``rl-report`` (the comparisons across tasks: intervals,
+IQM, probability of improvement), ``bench`` (speed figures), ``fingerprint`` (check the installed physics against
+the stored teacher fingerprints).
 
 Flags mean one thing in every verb: ``--data DIR`` the datasets root (recorded into, read, cached under),
 ``--demos N`` a number of teacher demonstrations, ``--episodes N`` evaluation episodes, ``--out PATH`` the verb's
@@ -31,6 +32,7 @@ VERBS = {
     "matrix": "force_envs.cli.matrix",
     "train": "force_envs.cli.train",
     "rl-compare": "force_envs.cli.rl_compare",
+    "rl-report": "force_envs.cli.rl_report",
     "bench": "force_envs.cli.bench",
     "fingerprint": "force_envs.cli.fingerprint",
 }
