@@ -34,8 +34,9 @@ sampled once per control step (hinge joints; for the floating robot its free joi
 
 Faults (checked once per control step on arrays the step computes anyway):
 
-- ``ft_saturated``: a channel of the F/T sensor's raw sample reached its range (``ft_range``, default an ATI
-  Mini45's, :data:`force_envs.ft_sensor.MINI45_RANGE`); the reading is clipped there, as a real sensor's is.
+- ``ft_saturated``: a channel of the F/T sensor's raw sample reached its range (``ft_range``, default the sensor
+  profile's, an ATI Mini45's for the ideal sensor, :data:`force_envs.ft_sensor.MINI45_RANGE`); the reading is
+  clipped there, as a real sensor's is.
 - ``protective_stop``: the true external force on the tool (noise-free, unsaturated, the simulator's) exceeded the
   task's :attr:`~force_envs.tasks.base.Task.max_contact_force`, as a real arm's protective stop does; the episode is
   truncated. ``protective_stop=False`` disables it (the flag then stays ``False``).
@@ -44,6 +45,34 @@ Faults (checked once per control step on arrays the step computes anyway):
   :data:`MAX_TCP_ANGULAR_SPEED` (rad/s), farther than :data:`MAX_TCP_DISTANCE` (m) from the base, or more than
   :data:`MAX_TABLE_PENETRATION` (m) below the table top. The episode is truncated, the task does not score that
   step (reward 0), ``is_success`` is ``False`` and every numeric metric is NaN (a diverged run measured nothing).
+
+Dynamics randomisation (``randomize_dynamics``; FORGE, Noseworthy et al. 2024, trains with it and transfers
+zero-shot): each reset draws dimensionless factors from the env's RNG and scales the compiled model's nominal values
+(:mod:`force_envs.randomization` has each factor's reason and exactly what it touches). The documented set
+(``randomize_dynamics=True``, :data:`~force_envs.randomization.DEFAULT_DYNAMICS`):
+
+==============  ============  =====================================================================================
+factor          range         scales
+==============  ============  =====================================================================================
+``friction``    0.8-1.2       friction of every colliding geom but the arm's links, the tool's contact geoms
+                              included (MuJoCo takes the larger geom's or the priority geom's friction), and of
+                              contact pairs: every contact's friction scales by the factor (+-20 %: one material
+                              pair's spread, e.g. a soleplate on cotton)
+``stiffness``   0.9-1.1       springs of joints outside the robot and tool (button, door closer, bar, lever) and
+                              mechanism force actuators (the button's detent): a spring's rate tolerance, +-10 %;
+                              not the tool's pad (the robot's own, calibrated tool)
+``damping``     0.8-1.25      viscous damping of those joints (hinges, closers, switches: loosely specified)
+``mass``        0.8-1.2       mass and inertia of moving scene bodies (boxes, door panel, bar, lever, button cap):
+                              an object's mass tolerance; not the tool (the F/T compensation keeps its nominal mass,
+                              as a robot's payload setting)
+``gain``        0.85-1.15     two factors, realised / commanded translational and rotational Cartesian stiffness,
+                              damping derived from the realised stiffness (a real arm's ~5-15 %)
+``joints``      on            the Jaco's armature and friction (:class:`JointParams`), as ``randomize_joints``
+==============  ============  =====================================================================================
+
+Off by default: then nothing is drawn or written (physics bit-identical to an env without the keyword). The drawn
+factors are hidden state, not observed: ``env.unwrapped.priv_dynamics`` (a :class:`DynamicsFactors`, ``None`` when
+off) holds the episode's draw; ``env.unwrapped.dynamics_targets`` what they touch.
 
 MuJoCo's own warnings go to the ``logging`` logger ``"force_envs.mujoco"`` (not to a ``MUJOCO_LOG.TXT`` file in the
 working directory).
@@ -67,11 +96,19 @@ from force_envs.checks import check_bool, check_options, check_real, check_vecto
 from force_envs.control.action_modes import make_mode
 from force_envs.control.impedance import ImpedanceController, add_impedance_actuators, as_slice
 from force_envs.ft_sensor import MINI45_RANGE, FTNoise, FTSensor
+from force_envs.randomization import (
+    DynamicsFactors,
+    DynamicsRandomization,
+    DynamicsScaler,
+    DynamicsTargets,
+    as_dynamics_randomization,
+)
+from force_envs.sensor_profiles import IDEAL, profile
 from force_envs.sim.kinematics import solve_site_ik
 from force_envs.sim.robot import FLANGE, JACO_HOME, JointParams
 from force_envs.sim.rotations import CONJ, quat_mul
 from force_envs.sim.scene import TABLE_TOP_Z, build_scene, compile_scene
-from force_envs.sim.tool import FLANGE_TO_TOOL_QUAT, GRIPPER_FINGERS, TCP_SITE
+from force_envs.sim.tool import FLANGE_TO_TOOL_QUAT, GRIPPER_FINGERS, TCP_SITE, TOOL_BODY
 from force_envs.tasks.base import StepState, Task
 from force_envs.timing import StepTiming
 
@@ -120,18 +157,35 @@ def _log_mujoco_warning(message: str) -> None:
 mujoco.set_mju_user_warning(_log_mujoco_warning)
 
 
-def _ft_noise(value: FTNoise | dict | None) -> FTNoise:
-    """``ft_noise`` as an :class:`FTNoise`: a plain dict (what ``EnvSpec.to_json`` stores) becomes one."""
+#: ``ft_range``'s default: the range of the sensor profile ``ft_noise`` names (the Mini45's otherwise).
+PROFILE_RANGE = "profile"
+
+
+def _ft_noise(value: FTNoise | dict | str | None, task: Task) -> tuple[FTNoise, tuple[float, ...]]:
+    """``ft_noise`` as an :class:`FTNoise` and the range (N, N m) that goes with it: a profile's own, the Mini45's
+    for ``None`` and for a custom :class:`FTNoise` or dict of its fields (what ``EnvSpec.to_json`` stores)."""
     if value is None:
-        return FTNoise()
+        value = IDEAL.name
+    if isinstance(value, str):
+        name = task.paper_sensor if value == "paper" else value
+        if name is None:
+            raise ValueError(f"ft_noise='paper': {type(task).__name__} names no paper sensor (Task.paper_sensor)")
+        try:
+            sensor = profile(name)
+        except ValueError as exc:
+            raise ValueError(f"ft_noise: {exc}, or 'paper' (the task's paper's sensor)") from exc
+        return sensor.noise, sensor.wrench_range
     if isinstance(value, FTNoise):
-        return value
+        return value, MINI45_RANGE
     if isinstance(value, dict):
         try:
-            return FTNoise.from_dict(value)
+            return FTNoise.from_dict(value), MINI45_RANGE
         except TypeError as exc:
             raise TypeError(f"ft_noise: {exc}") from exc
-    raise TypeError(f"ft_noise must be None, an FTNoise or a dict of its fields, got {value!r}")
+    raise TypeError(
+        "ft_noise must be None, a sensor profile name (force_envs.sensor_profiles.PROFILES), 'paper', an FTNoise or "
+        f"a dict of its fields, got {value!r}"
+    )
 
 
 def _nan_metrics(info: dict[str, Any]) -> dict[str, float]:
@@ -170,17 +224,33 @@ class ForceEnv(gym.Env):
         control: action mode, see :mod:`force_envs.control.action_modes`.
         control_hz: policy rate (Hz); physics runs at 500 Hz, so ``500 / control_hz`` must be an integer.
         privileged: add the task's hidden state (``priv_*`` keys) to the observation.
-        ft_noise: sensor imperfections (default: ideal), an :class:`FTNoise` or a dict of its fields.
-        ft_range: the sensor's measuring range per channel (6: N, N, N, N m, N m, N m), ``None`` for unlimited.
+        ft_noise: the F/T sensor's imperfections (:mod:`force_envs.ft_sensor`: white noise, per-episode bias,
+            drift, internal low-pass filter, output step), driven by the env's RNG: ``None`` or ``"ideal"``
+            (default: none), a profile name of :data:`force_envs.sensor_profiles.PROFILES` (``"optoforce_hex70"``
+            seed 000, ``"ati_mini45"`` seeds 001 and 003, ``"ur10e"`` seed 002, ``"jr3_85m35a3"`` seed 004,
+            ``"lwr4_joint_torque"``), ``"paper"`` (the task's own paper's sensor,
+            :attr:`~force_envs.tasks.base.Task.paper_sensor`), an :class:`FTNoise` or a dict of its fields.
+        ft_noise_scale: factor (>= 0) on ``ft_noise``'s white noise, bias and drift (filter, steps and range
+            kept): ``ft_noise="paper", ft_noise_scale=2.0`` is twice the paper sensor's noise and bias.
+        ft_range: the sensor's measuring range per channel (6: N, N, N, N m, N m, N m); ``"profile"`` (default):
+            the profile's range, the ATI Mini45's (580, 580, 1160 N, 20, 20, 20 N m) for ``None`` and a custom
+            ``FTNoise``; ``None``: unlimited.
         protective_stop: truncate the episode when the true external force on the tool exceeds the task's
             ``max_contact_force`` (N).
         randomize_joints: draw the Jaco's armature and friction from :class:`JointParams` ranges each reset.
+        randomize_dynamics: dynamics randomisation each reset (module docstring, :mod:`force_envs.randomization`):
+            ``False`` (default, off), ``True`` (the documented set), a :class:`DynamicsRandomization` or a dict of
+            its fields (ranges of scale factors). Its ``joints`` and ``randomize_joints`` turn on the same single
+            joint-parameter draw (either suffices; ``joints=False`` does not undo ``randomize_joints=True``).
         max_episode_seconds: override the task's episode length (s, > 0); ``None`` keeps the task's.
         render_mode: ``None`` or ``"rgb_array"`` (offscreen; set ``MUJOCO_GL=egl`` or ``osmesa`` headless).
         width, height, camera: render size (px) and camera name (``"front"`` or ``"side"``).
 
     Attributes:
         timing: ``None``, or a :class:`~force_envs.timing.StepTiming` that each :meth:`step` adds its wall time to.
+        dynamics: the ``randomize_dynamics`` set, ``None`` when off.
+        dynamics_targets: what it scales (:class:`DynamicsTargets`), ``None`` when off.
+        priv_dynamics: this episode's factors (:class:`DynamicsFactors`), ``None`` when off (hidden state).
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 25}
@@ -193,10 +263,12 @@ class ForceEnv(gym.Env):
         control: str = "delta_pose",
         control_hz: float = 20.0,
         privileged: bool = False,
-        ft_noise: FTNoise | dict | None = None,
-        ft_range: tuple[float, ...] | None = MINI45_RANGE,
+        ft_noise: FTNoise | dict | str | None = None,
+        ft_noise_scale: float = 1.0,
+        ft_range: tuple[float, ...] | str | None = PROFILE_RANGE,
         protective_stop: bool = True,
         randomize_joints: bool = False,
+        randomize_dynamics: bool | dict | DynamicsRandomization = False,
         max_episode_seconds: float | None = None,
         render_mode: str | None = None,
         width: int = 480,
@@ -209,11 +281,18 @@ class ForceEnv(gym.Env):
         self.task = task
         self.privileged = check_bool("privileged", privileged)
         self.randomize_joints = check_bool("randomize_joints", randomize_joints)
+        self.dynamics = as_dynamics_randomization(randomize_dynamics)
         self.protective_stop = check_bool("protective_stop", protective_stop)
-        noise = _ft_noise(ft_noise)
+        noise, profile_range = _ft_noise(ft_noise, task)
+        noise = noise.scaled(check_real("ft_noise_scale", ft_noise_scale, 0.0))
+        wanted_range = f"6 positive limits (N, N m), {PROFILE_RANGE!r} (the sensor profile's) or None"
+        if isinstance(ft_range, str):
+            if ft_range != PROFILE_RANGE:
+                raise ValueError(f"ft_range must be {wanted_range}, got {ft_range!r}")
+            ft_range = profile_range
         ft_limit = np.full(6, np.inf) if ft_range is None else check_vector("ft_range", ft_range, 6, unit="N, N m")
         if not (ft_limit > 0).all():
-            raise ValueError(f"ft_range must be 6 positive limits (N, N m) or None, got {ft_range!r}")
+            raise ValueError(f"ft_range must be {wanted_range}, got {ft_range!r}")
         if max_episode_seconds is not None:
             max_episode_seconds = check_real("max_episode_seconds", max_episode_seconds, 0.0, low_open=True, unit="s")
         self.render_mode = render_mode
@@ -267,6 +346,13 @@ class ForceEnv(gym.Env):
         self._tcp = self.model.site(TCP_SITE).id
         self._vel = np.zeros(6)
         self._base_joint_params = JointParams()
+        self._draw_joints = self.randomize_joints or (self.dynamics is not None and self.dynamics.joints)
+        self.dynamics_targets: DynamicsTargets | None = None
+        self._dynamics_scaler: DynamicsScaler | None = None
+        self.priv_dynamics: DynamicsFactors | None = None
+        if self.dynamics is not None:
+            self.dynamics_targets = DynamicsTargets.find(self.model, robot_info.joint_names[0], TOOL_BODY)
+            self._dynamics_scaler = DynamicsScaler(self.model, self.dynamics_targets)
         nq_obs = 2 * int(self._continuous.sum()) + int((~self._continuous).sum()) if self._is_jaco else 7
 
         obs = {
@@ -299,15 +385,19 @@ class ForceEnv(gym.Env):
         m, d = self.model, self.data
         mujoco.mj_resetData(m, d)
         if self._is_jaco:
-            params = (
-                self._base_joint_params.sample(self.np_random) if self.randomize_joints else self._base_joint_params
-            )
+            params = self._base_joint_params.sample(self.np_random) if self._draw_joints else self._base_joint_params
             armature, friction, _ = params.arrays()
             m.dof_armature[self._dofs] = armature
             m.dof_frictionloss[self._dofs] = friction
+        if self._dynamics_scaler is not None:  # draw before the task's draws, restore before it writes
+            self.priv_dynamics = self.dynamics.sample(self.np_random)
+            self._dynamics_scaler.restore(m)
         options = dict(options or {})
         check_options(type(self.task).__name__, options, self.task.reset_options)
         pos, quat = self.task.reset(m, d, self.np_random, options)
+        if self._dynamics_scaler is not None:  # scale what the task left (Door writes its spring)
+            self._dynamics_scaler.scale(m, self.priv_dynamics)
+            self.controller.set_gain_error(self.priv_dynamics.gain_pos, self.priv_dynamics.gain_rot)
         if not (np.isfinite(pos).all() and np.isfinite(quat).all()):
             raise ValueError(f"{type(self.task).__name__}: the task start pose is not finite ({pos}, {quat})")
         self._place_robot(pos, quat)

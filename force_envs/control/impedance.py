@@ -24,6 +24,12 @@ with v_d the target's velocity over the last control step, so the law is the imp
 Damping is kv = 2 zeta sqrt(max(k, k_floor) m_eff) per axis, with m_eff the apparent mass (or inertia) of the arm
 at the TCP along that axis, from the operational-space inertia (J M^-1 J^T)^-1 at the current configuration.
 The floor k_floor keeps a compliant (k = 0) arm damped, which kinesthetic mode needs to be stable.
+
+Gain error (dynamics randomisation, :mod:`force_envs.randomization`): :meth:`ImpedanceController.set_gain_error`
+makes the realised stiffness differ from the commanded one, as on a real arm: the servos get k_real = e k with one
+factor e for the translational and one for the rotational axes, and the damping follows the realised stiffness,
+kv = 2 zeta sqrt(max(e k, k_floor) m_eff), so the commanded damping ratio holds. The default e = 1 writes the
+commanded gains exactly.
 """
 
 from __future__ import annotations
@@ -115,6 +121,7 @@ class ImpedanceController:
         self._m_eff = np.ones(6)
         self._gain_key: tuple[bytes, bytes, float] | None = None  # (k_pos, k_rot bytes, damping ratio) written
         self._kv_pos = np.zeros(3)
+        self._gain_error = np.ones(6)  # realised / commanded stiffness per servo (set_gain_error)
         self._k_floor = np.array([K_FLOOR_POS] * 3 + [K_FLOOR_ROT] * 3)
         aid = lambda name: model.actuator(name).id  # noqa: E731
         self._pos = np.array([aid(f"imp_pos{k}") for k in range(3)])
@@ -158,6 +165,14 @@ class ImpedanceController:
         v = quat_to_mat(command.stiffness_frame)
         data.act[self._pos_act] = v.T @ command.pos
 
+    def set_gain_error(self, pos: float, rot: float) -> None:
+        """Realise ``pos`` times the commanded translational and ``rot`` times the commanded rotational stiffness
+        (dimensionless, > 0; module docstring) from the next :meth:`apply` on; 1, 1 is the exact command."""
+        if not (pos > 0 and rot > 0 and np.isfinite(pos) and np.isfinite(rot)):  # NaN fails
+            raise ValueError(f"gain errors must be finite and > 0, got pos={pos!r}, rot={rot!r}")
+        self._gain_error = np.array([pos] * 3 + [rot] * 3, dtype=float)
+        self._gain_key = None
+
     def apply(self, data: mujoco.MjData, command: ImpedanceCommand, track_velocity: bool = True) -> None:
         """Write ``command`` into mocap poses, servo gains and motor controls (call once per control step).
 
@@ -186,8 +201,8 @@ class ImpedanceController:
         data.ctrl[self._ff_ctrl] = wrench
 
     def _gains(self, data: mujoco.MjData, command: ImpedanceCommand, v: np.ndarray) -> np.ndarray:
-        """Write the servos' stiffness and damping (kv = 2 zeta sqrt(max(k, k_floor) m_eff) per axis); return
-        kv_pos (3,).
+        """Write the servos' stiffness and damping (kv = 2 zeta sqrt(max(k, k_floor) m_eff) per axis, k the realised
+        stiffness: the commanded one times the gain error); return kv_pos (3,).
 
         The apparent masses m_eff (1 / (a^T J M^-1 J^T a) along each stiffness axis a) are recomputed when the
         TCP has moved more than :data:`INERTIA_REFRESH` (m) since the last computation, or the stiffness frame or
@@ -212,7 +227,7 @@ class ImpedanceController:
         gain_key = (command.stiffness_pos.tobytes(), command.stiffness_rot.tobytes(), command.damping_ratio)
         if gain_key != self._gain_key:
             m = self.model
-            k = np.concatenate([command.stiffness_pos, command.stiffness_rot])
+            k = np.concatenate([command.stiffness_pos, command.stiffness_rot]) * self._gain_error
             m.actuator_gainprm[self._servos, 0] = k
             m.actuator_biasprm[self._servos, 1] = -k
             kv = 2.0 * command.damping_ratio * np.sqrt(np.maximum(k, self._k_floor) * self._m_eff)

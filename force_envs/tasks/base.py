@@ -61,6 +61,9 @@ class Task(ABC):
     #: it, as a real arm's protective stop does (150 N is Universal Robots' default force limit). Each task
     #: documents its value next to its teacher's peak force, which must stay well below it.
     max_contact_force: float = 150.0
+    #: The F/T sensor of the task's seed paper, a key of :data:`force_envs.sensor_profiles.PROFILES`: what
+    #: ``gym.make(..., ft_noise="paper")`` models. ``None``: the task names none (``"paper"`` is then refused).
+    paper_sensor: str | None = None
 
     @abstractmethod
     def add_fixtures(self, spec: mujoco.MjSpec) -> None:

@@ -184,6 +184,7 @@ class BoxPickTask(Task):
     """See the module docstring. Keywords: ``arrangement``, ``box_mass``, ``placement_noise``, the reward's
     ``reward_*`` weights and gain."""
 
+    paper_sensor = "jr3_85m35a3"  # seed 004 sec. V: a JR3 between the LWR4 and the gripper
     tool = GRIPPER_TOOL
     max_episode_seconds = 40.0
     reset_options = ("arrangement",)

@@ -233,6 +233,7 @@ class ButtonTask(Task):
     """See the module docstring. Keywords: ``button_offset`` (m), ``button`` (:class:`ButtonMechanism`), the reward's
     ``reward_*`` weights and thresholds."""
 
+    paper_sensor = "ati_mini45"  # seed 003 sec. IV: ATI Mini45
     tool = PEN
     reset_options = ("reference",)
     max_episode_seconds = 12.0

@@ -335,6 +335,7 @@ class DoorTask(Task):
     """See the module docstring. Keywords: ``mechanism`` (``"push_bar"`` seed 001 sec. 3.4, default, or
     ``"lever_handle"`` seed 003 sec. IV-A), the reward's ``reward_*`` weights and scale."""
 
+    paper_sensor = "ati_mini45"  # push bar seed 001 sec. 3.2, lever handle seed 003 sec. IV: both ATI Mini45
     tool = DOOR_HAND
     reset_options = ("reference",)
     #: delta_pose's target may lead the TCP by 35 mm (52 N at its 1500 N/m) instead of 20 mm (30 N): the bar needs

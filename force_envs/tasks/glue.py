@@ -258,6 +258,7 @@ class GlueTask(Task):
     """See the module docstring. Keywords: ``workpiece`` ("pcb" | "membrane"), ``process_force`` (N), the reward's
     ``reward_*`` weights and scale."""
 
+    paper_sensor = "ur10e"  # seed 002 sec. 5: the UR10e's built-in sensor
     tool = GLUE_DISPENSER
     max_episode_seconds = 20.0
     reset_options = ("offset",)

@@ -263,6 +263,7 @@ class IronTask(Task):
     """See the module docstring. Keywords: ``table_offset`` (m, default 0; ``None``: no board), the reward's
     ``reward_*`` weights and scale."""
 
+    paper_sensor = "ati_mini45"  # seed 001 sec. 3.2: ATI Mini45 SI-580-20
     tool = IRON
     reset_options = ("reference",)
     max_episode_seconds = 20.0

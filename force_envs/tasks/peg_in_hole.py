@@ -202,6 +202,7 @@ def _box(n: int) -> spaces.Box:
 class PegInHoleTask(Task):
     """See the module docstring."""
 
+    paper_sensor = "optoforce_hex70"  # seed 000 sec. 4.2: UR-3 + OptoForce
     max_episode_seconds = 30.0
     reset_options = ("hole_offset", "hole_tilt")
 

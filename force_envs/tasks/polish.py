@@ -130,6 +130,7 @@ class PolishTask(Task):
     """See the module docstring. Keywords: ``workpiece`` (a :class:`Workpiece`, default the seed-000-like one), the
     reward's ``reward_*`` weights and scales."""
 
+    paper_sensor = "optoforce_hex70"  # seed 000 sec. 4: UR + OptoForce
     tool = POLISHING_HEAD
     max_episode_seconds = 12.0
     reset_options = ("path_angle",)
