@@ -29,9 +29,21 @@ dataset (``record_demos.py --task door_push_bar_positional``, :func:`record_push
 Lever handle (seed 003 sec. IV; :func:`record_lever_handle`): simultaneous pose and force demonstrations in
 kinesthetic mode at 100 Hz ("a human instructor grabbed the flange of the robot and moved the robot in order to
 teach the pulling down of the handle"): the person slides the fork onto the lever, turns it down about its spindle
-to the stop, turning the hand with it (the paper's demonstrations change the tool's orientation), holds it a
-moment and lets it come back up under control (pushing harder while the lever lags their intent, at
-``lever_gain``). The recorded episodes are those demonstrations (seed 003: D = 10).
+to the stop, holds it a moment and lets it come back up under control (pushing harder while the lever lags their
+intent, at ``lever_gain``). The hand translates along the lever's arc and the person keeps the tool's orientation,
+turning it only by as much as the lever's tilt in the fork exceeds :data:`force_envs.tasks.door.FORK_CLEARANCE` (35
+deg): the fork is not a grip (seed 003's BarrettHand "in a fixed finger configuration") and its tines lie parallel
+to the spindle, so up to that tilt the lever turns between them without turning the hand, and past it the lever
+would bind against the tines (held at the start orientation, it jammed at 42 deg and the person pushed 33 N). The
+tool's orientation changes by 9-13 deg in each demonstration (20 recorded), mostly the pitch and yaw that the
+lever's push on the tines gives the person's compliant wrist (``HandParams.rot_stiffness``; the 10 deg of roll they
+intend at the stop is taken back by the lever's contact torque, which rolls the hand 3-6 deg the other way). Seed
+003 Table I points to a turn of that size: with non-aligned demonstrations that differ mostly in timing, the
+orientation RMSE grows with the turn, and the paper's is 1.25 deg per cm of its position RMSE (2.874 deg, 0.023 m)
+where turning the hand fully with the lever (this teacher's first form: 31-38 deg of roll) gave 3.7 deg per cm;
+scaled down, a turn of ~11 deg. That first form made the demonstrations differ by 5.8 deg RMS among themselves and
+the reproductions by 6.6 deg; this one 1.9 and 2.4 deg (``door_handle_table1``). The recorded episodes are those
+demonstrations (seed 003: D = 10).
 
 The teachers read privileged scene state (where the bar is, how far it has turned, whether the door moves) as a
 person sees the scene; they never read the simulator's contact forces: they push harder until they see the bar or
@@ -51,7 +63,17 @@ from demos.person import HandParams, Variability, hand_wrench, smooth_noise, spe
 from demos.teaching import Recording, TeacherInfo, at_least, recording, succeeded, teacher_env
 from force_envs.control.command import ImpedanceCommand, impedance_action
 from force_envs.sim.rotations import quat_mul, rotvec_to_quat
-from force_envs.tasks.door import DEG, DOOR_T, DOOR_X, HINGE_Y, LEVER_HANDLE, LEVER_HUB, PUSH_BAR, tool_down_quat
+from force_envs.tasks.door import (
+    DEG,
+    DOOR_T,
+    DOOR_X,
+    FORK_CLEARANCE,
+    HINGE_Y,
+    LEVER_HANDLE,
+    LEVER_HUB,
+    PUSH_BAR,
+    tool_down_quat,
+)
 
 ENV_ID = "force_envs/Door-v0"
 PUSH_BAR_HZ = 125.0  # seed 001 gives no rate: the package default
@@ -395,8 +417,8 @@ def teach_lever_handle(env: gym.Env, seed: int, params: DoorTeacherParams) -> di
                 extra = min(extra + params.lever_gain * max(goal_angle - angle, 0.0) * dt, params.max_push)
             share = goal_angle / target if phase == "release" else 1.0
             push = ((params.lever_push * person.level + extra) * share + person.push_noise[k]) * tangent
-            # The hand turns with the lever it holds (seed 003's demonstrations change the tool's orientation).
-            quat = quat_mul(rotvec_to_quat(np.array([-angle, 0.0, 0.0])), down_quat)
+            # The lever turns between the tines; the person turns the hand only by the tilt the fork cannot take.
+            quat = quat_mul(rotvec_to_quat(np.array([-max(angle - FORK_CLEARANCE, 0.0), 0.0, 0.0])), down_quat)
         obs, _, terminated, truncated, info = _guide(env, obs, goal, goal_vel, quat, push, params)
         if terminated or truncated:
             break

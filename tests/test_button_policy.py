@@ -169,3 +169,28 @@ def test_save_load_gives_identical_actions(fitted, tmp_path):
         np.testing.assert_array_equal(a1, a2)
         obs, *_ = env.step(a1)
     env.close()
+
+
+def test_spring_evidence_reads_the_spring_pull_in_contact_and_the_force_met_while_stiff():
+    from policies.skills.hsmm_contact_stiffness.reproduction import PolicyTrace
+    from policies.tasks.button.experiments import spring_evidence
+
+    class Stub:
+        control, control_hz = "impedance", 100.0
+
+        def reset(self, seed=None):
+            pass
+
+    trace = PolicyTrace(Stub())
+    trace.reset()
+    z, z_cmd = [0.10, 0.09, 0.09, 0.10], [0.10, 0.095, 0.095, 0.10]
+    k_z, f_z = [2000.0, 2000.0, 0.0, 2000.0], [0.0, 10.0, 20.0, 0.0]
+    for i in range(4):
+        trace.episodes[-1]["pos"].append(np.array([0.0, 0.0, z[i]]))
+        trace.episodes[-1]["cmd_pos"].append(np.array([0.0, 0.0, z_cmd[i]]))
+        trace.episodes[-1]["stiffness"].append(np.array([2000.0, 2000.0, k_z[i]]))
+        trace.episodes[-1]["force"].append(np.array([0.0, 0.0, f_z[i]]))
+    out = spring_evidence(trace)
+    # In contact (steps 1, 2) the spring pulls up by 2000 N/m x 5 mm = 10 N, then 0 (k = 0): mean 5 N.
+    assert out["spring_force_in_contact_n"] == pytest.approx(5.0)
+    assert out["peak_force_while_stiff_n"] == pytest.approx(10.0)  # the 20 N step had k = 0

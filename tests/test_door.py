@@ -19,7 +19,16 @@ from demos.door_teacher import (
 )
 from force_envs.control.command import ImpedanceCommand, impedance_action
 from force_envs.reference import DemoReference
-from force_envs.tasks.door import DEG, LEVER_HANDLE, PUSH_BAR, tool_down_quat
+from force_envs.tasks.door import (
+    DEG,
+    FORK_CLEARANCE,
+    LEVER_HANDLE,
+    LEVER_RADIUS,
+    PUSH_BAR,
+    TINE_RADIUS,
+    TINE_SPACING,
+    tool_down_quat,
+)
 
 ENV_ID = "force_envs/Door-v0"
 METRICS = {
@@ -77,6 +86,14 @@ def test_mechanisms_build_and_differ():
     # The TCP starts 6 cm (+-1 cm) behind the grasp point; angles are hidden unless privileged.
     assert 0.04 <= ob["priv_grasp_point"][0] - ob["tcp_pos"][0] <= 0.08
     assert not [k for k in _env("push_bar").reset(seed=0)[0] if "angle" in k]
+
+
+def test_fork_clearance_is_where_the_tilted_lever_touches_both_tines():
+    # At the clearance tilt the distance between a tine's axis and the lever's axis through the gap centre is the sum
+    # of their radii (the lever just fits); the lever's full travel needs the hand to turn by the rest.
+    assert (TINE_SPACING / 2) * np.cos(FORK_CLEARANCE) == pytest.approx(TINE_RADIUS + LEVER_RADIUS)
+    assert np.rad2deg(FORK_CLEARANCE) == pytest.approx(35.1, abs=0.05)
+    assert FORK_CLEARANCE < LEVER_HANDLE.stop
 
 
 def test_bad_mechanism_raises():
@@ -164,7 +181,8 @@ def test_metrics_at_episode_end_and_rmse_against_a_reference():
     assert all(np.isnan(final[k]) for k in ("pos_rmse", "rot_rmse_deg", "force_rmse_demo"))
     pos, quat = np.array([o["tcp_pos"] for o in tape.obs]), np.array([o["tcp_quat"] for o in tape.obs])
     turned = np.rad2deg(2 * np.arccos(np.abs(quat @ tool_down_quat()).clip(0, 1)))
-    assert turned.max() > 20.0  # the hand turns with the lever (seed 003: the demonstrations change orientation)
+    # The orientation changes (seed 003) but far less than the lever's 45 deg: the lever turns between the tines.
+    assert 4.0 < turned.max() < 20.0
     force = np.array([o["wrench_world"][:3] for o in tape.obs])
     # The same hand wrenches replayed against their own recording (without its reset observation, as
     # reference_from_episodes does): zero error; against a shifted one: the shift.

@@ -2,7 +2,6 @@
 two-phase fit, the ironing policies with and without the force profile, save/load, stochastic replay, public keys only,
 and the quick Fig. 7 / stiffness experiments."""
 
-
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -145,6 +144,22 @@ def test_stochastic_reproduction_replays_bit_for_bit(fitted):
     np.testing.assert_array_equal(a, _actions(policy, observations, deterministic=False, seed=7))
     assert not np.array_equal(a, _actions(policy, observations, deterministic=False, seed=8))
     assert not np.array_equal(a, _actions(policy, observations))
+
+
+def test_fig7_spring_bounds_exclude_each_other_on_our_table_but_not_on_a_floor_far_below():
+    from force_envs.tasks.iron import IRON, SURFACE_Z
+    from policies.tasks.iron.experiments import spring_bounds
+
+    ours = spring_bounds(SURFACE_Z, IRON.pad.stiffness, SURFACE_Z, 0.0)
+    assert ours["k_min_above_floor_n_per_m"] == pytest.approx(46.19 / SURFACE_Z, rel=1e-3)  # eq. 10 peak / gap
+    assert ours["k_max_for_ratio_target_n_per_m"] < ours["k_min_above_floor_n_per_m"]
+    assert not ours["all_three_possible"]
+    # Closed form 5 cm lower at the reference height: R = (|F3| - 0.05 k) / (1 + k / k_pad), mean ratio 0.8 at k*.
+    k = ours["k_max_for_ratio_target_n_per_m"]
+    assert (25.05 - 0.05 * k) / (1 + k / IRON.pad.stiffness) == pytest.approx(0.8 * 25.05, rel=0.01)
+    assert ours["floor_gap_needed_m"] == pytest.approx(46.19 / k, rel=1e-3)
+    deep = spring_bounds(SURFACE_Z, IRON.pad.stiffness, SURFACE_Z, SURFACE_Z - 0.7)  # seed 001: table removed
+    assert deep["all_three_possible"]
 
 
 def test_quick_fig7_and_stiffness_experiments(data_root, fitted):

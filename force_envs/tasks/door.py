@@ -77,7 +77,7 @@ Episode end: push_bar terminates when the door is open >= 30 deg ("open it wider
 lever, once unlatched, is back below 5 deg (the handle was pulled down and let go; success is having unlatched it).
 Truncated at ``max_episode_seconds`` (push_bar 10 s, lever_handle 8 s), on physics divergence or on a protective
 stop (the true force on the tool above ``max_contact_force`` = 150 N; the teacher peaks at 53 N (push bar; lever
-handle 21 N)).
+handle 27 N)).
 
 ``info`` per step: ``is_success``, ``contact_force_true`` (N: norm of the net contact force between the hand and the
 mechanism, from a simulator contact sensor, never from the F/T reading), ``in_contact``, ``mechanism_angle_deg``,
@@ -126,6 +126,17 @@ MECHANISM = ContactProfile(friction=(0.4, 0.005, 0.0001), contype=BIT_WORLD, con
 _CAP = (0.70710678, 0.0, 0.70710678, 0.0)  # a capsule's z axis turned onto x
 _CAP_Y = (0.70710678, 0.70710678, 0.0, 0.0)  # ... onto y
 
+#: The fork's tines: radius and the distance between their axes (m); the lever's radius (m). The tines lie along the
+#: tool x axis, i.e. parallel to the lever's spindle when the hand holds the lever with the tool pointing down, so
+#: the lever turns between them without turning the hand until its tilt in the fork reaches :data:`FORK_CLEARANCE`.
+TINE_RADIUS = 0.007
+TINE_SPACING = 0.044
+LEVER_RADIUS = 0.011
+#: Tilt (rad) of the lever relative to the fork past which it no longer fits between the tines: the distance between
+#: a tine's axis and the tilted lever's axis through the gap centre is (TINE_SPACING / 2) cos(tilt), and it must stay
+#: >= TINE_RADIUS + LEVER_RADIUS: cos(tilt) = 18 / 22, 35.1 deg.
+FORK_CLEARANCE = float(np.arccos((TINE_RADIUS + LEVER_RADIUS) / (TINE_SPACING / 2)))
+
 #: The fork-shaped hand (module docstring). Pad frame: z along the tool axis (down with the tool down), x forward.
 DOOR_HAND = Tool(
     name="door_hand",
@@ -142,8 +153,8 @@ DOOR_HAND = Tool(
         preload=1.0,
         geoms=(
             ToolGeom("capsule", (0.007, 0.0255), pos=(0, 0, 0.0335), mass=0.04, rgba=(0.3, 0.3, 0.35, 1)),  # stem
-            ToolGeom("capsule", (0.007, 0.022), pos=(0.022, 0, 0.015), quat=_CAP, mass=0.02),  # upper tine
-            ToolGeom("capsule", (0.007, 0.022), pos=(0.022, 0, 0.059), quat=_CAP, mass=0.02),  # lower tine
+            ToolGeom("capsule", (TINE_RADIUS, 0.022), pos=(0.022, 0, 0.015), quat=_CAP, mass=0.02),  # upper tine
+            ToolGeom("capsule", (TINE_RADIUS, 0.022), pos=(0.022, 0, 0.059), quat=_CAP, mass=0.02),  # lower tine
         ),
     ),
 )
@@ -321,7 +332,7 @@ def _add_lever_handle(spec: mujoco.MjSpec) -> str:
         lever,
         MECHANISM,
         type=mujoco.mjtGeom.mjGEOM_CAPSULE,
-        size=(0.011, 0.06, 0),
+        size=(LEVER_RADIUS, 0.06, 0),
         pos=(0, 0.06, 0),
         quat=_CAP_Y,
         rgba=brass,

@@ -23,7 +23,10 @@ Choices:
   tick ahead of the measured TCP leaves the motion undamped: the 10 ms lead is only a constant push
   (``k tau |xdot*|``, ~0.6 N at 2000 N/m and 3 cm/s) with nothing to bound the velocity. We integrate the previous
   command instead, as eq. 13 does for the orientation, so ``x*`` is a reference path the impedance tracks with the
-  paper's spring-damper lag (its Fig. 4); GMR and the belief still read the measured pose.
+  paper's spring-damper lag (its Fig. 4); GMR and the belief still read the measured pose. Measured on the Button
+  (issue 26, one reproduction per condition): integrating from the measured pose moved the pen down at ~40 % of the
+  demonstrated speed (0.196 -> 0.160 m in 3.25 s against 0.117 m in 3 s) and stalled it 5 cm above the button, in
+  every condition (position RMSE 0.048 m, force RMSE 10.8 N, no click).
 * **Damping (eq. 14).** ``d_c = 0.7`` (sec. IV; printed "N s/m", but the KUKA FRI Cartesian damping is the
   dimensionless damping ratio in [0.1, 1]) is our impedance mode's ``damping_ratio``; the env damps a zero-stiffness
   axis as if it had its floor stiffness (``force_envs.control.impedance.K_FLOOR_POS``), as the LWR's controller

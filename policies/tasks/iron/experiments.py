@@ -4,6 +4,25 @@ learned stiffness ellipsoids) and the ironing task with and without the force pr
 Privileged data, for metrics only: the true normal force on the garment (``info["contact_force_true"]``, the
 simulator's contact sensor; seed 001 measured it with an F/T sensor on the table) and the task's own success and
 pressed-state map (``info``). The policies and the Fig. 7 controller read only public observations.
+
+Fig. 7 and its three statements (issue 26). Seed 001 sec. 3.2 says the controller of eqs. 8-9 tracks eq. 10's
+force "very closely" with the table at the demonstrated height (``F^P = 0``), loses "a slight reduction" of it with
+the table 5 cm lower (``F^P > 0``) and, with the table removed, keeps the end-effector off the floor ("withheld by
+the upward force F^P"). Eq. 9 adds ``F^P`` and ``F^F``, so in statics ``F^P`` is a spring ``k`` to the fixed
+reference height and the three statements bound ``k`` (:func:`spring_bounds`, which the Jaco runs of
+``k_vertical_sweep`` follow): tracking within 3 N at the demonstrated height needs ``k`` <= ~480 N/m (our iron's
+4000 N/m mount compresses under the push and ``F^P`` takes ``k`` times that back: 5.45 N RMSE, 79 % of the force,
+at the learned ``k_z`` = 994 N/m); keeping 80 % of the force 5 cm lower needs ``k`` <= 92 N/m (5 cm x k off a
+25 N mean; measured 0.87 at 60 N/m, 0.80 at 90, 0.68 at 150, 0 at the learned 994: the iron never reaches the
+board); holding the iron above the table without a board needs ``k`` >= 46.2 N / 0.20 m = 228 N/m (eq. 10 peaks at
+46.2 N and our table is 0.20 m below the reference; measured: on the table at 60-150 N/m, 1 cm above it at 230).
+The last two exclude each other in our scene: the iron would need 46.2 N / 92 N/m = 0.50 m of room below the
+reference. Seed 001's WAM had it (its reference is X3 = -0.235 m below the robot base and the whole table was taken
+away, leaving the floor well over half a metre below), so its Fig. 7 is consistent with a soft vertical spring of
+order 46.2 N / gap ... 92 N/m (66-92 N/m for a 0.7 m gap), a tenth of the stiffness its learned ironing profile
+gives vertically (Fig. 10: stiff vertically, ~k_max): sec. 3.2 calls these "preliminary experiments" of the
+controller, not reproductions of the learned task, and does not give their stiffness. We keep the learned ``Khat``
+(the rows) and report the sweep and the bounds beside it.
 """
 
 from __future__ import annotations
@@ -16,7 +35,7 @@ import numpy as np
 
 from force_envs.control.command import ImpedanceCommand, impedance_action
 from force_envs.sim.scene import TABLE_TOP_Z
-from force_envs.tasks.iron import BOARD_CENTER, eq10_force
+from force_envs.tasks.iron import BOARD_CENTER, IRON, SURFACE_Z, eq10_force
 from policies.evaluation import evaluate_policy, evaluate_teacher
 from policies.experiments import Context, Experiment, Row
 from policies.models.pd_mixture import PDMixture
@@ -118,9 +137,54 @@ def fig7_metrics(runs: list[np.ndarray], has_table: bool) -> dict[str, float]:
     }
 
 
-#: Vertical stiffnesses (N/m) also run in the full experiment (one episode each, in the row's ``k_vertical_sweep``):
-#: what seed 001's "slight" reduction at -5 cm would need (100), and the Iron docstring's 300.
-FIG7_K_SWEEP = (100.0, 300.0)
+#: Vertical stiffnesses (N/m) also run in the full experiment (one episode each, in the row's ``k_vertical_sweep``),
+#: spanning the bounds of :func:`spring_bounds` on the Jaco scene: 60 and 90 (at or below the largest k that keeps 80 %
+#: of the force with the board 5 cm lower), 150, 230 (the smallest that holds the iron above the table without a
+#: board), 300 (the Iron docstring's :data:`force_envs.tasks.iron.FIG7_STIFFNESS`) and 500 (about the largest that
+#: tracks within 3 N at the demonstrated height).
+FIG7_K_SWEEP = (60.0, 90.0, 150.0, 230.0, 300.0, 500.0)
+#: Seed 001 Fig. 7's three statements as the numbers issue 26 holds them to: "track the force profile very closely"
+#: (force RMSE at most 3 N with the board at the demonstrated height), "a slight reduction" (at least 80 % of eq. 10's
+#: mean force with the board 5 cm lower) and "does not collide with the floor" (without a board the iron stays above
+#: the table it stands on).
+FIG7_RMSE_TARGET = 3.0
+FIG7_RATIO_TARGET = 0.8
+
+
+def spring_bounds(z_ref: float, pad_stiffness: float, surface_z: float, floor_z: float) -> dict[str, float]:
+    """The three Fig. 7 cases for a pure vertical spring ``k`` to the reference height ``z_ref`` (m) plus eq. 10's
+    feed-forward, in statics (eq. 9's ``F^P + F^F``, no dynamics), and the range of ``k`` each statement allows.
+
+    With the board at height ``surface_z`` (m) the iron's mount (``pad_stiffness``, N/m) compresses under the contact
+    force ``R``, the TCP sinks ``R / k_pad`` below the surface and ``F^P`` takes ``k`` times that back:
+    ``R = (|F3| - k (z_ref - surface_z)) / (1 + k / k_pad)``; 5 cm lower the same with ``z_ref - surface_z + 0.05``;
+    without a board the iron sinks to ``z_ref - max |F3| / k``, which must stay above ``floor_z``. Over eq. 10 from
+    :data:`FIG7_FROM` to :data:`FIG7_SECONDS` this gives the largest ``k`` that tracks within
+    :data:`FIG7_RMSE_TARGET`, the largest that keeps :data:`FIG7_RATIO_TARGET` of the force 5 cm lower, the smallest
+    that holds the iron above the floor, and the floor gap (m, below ``z_ref``) the last two would need together.
+    The Jaco sweep (``k_vertical_sweep``) follows this model within ~0.02 in ratio and ~0.4 N in RMSE.
+    """
+    t = np.arange(FIG7_FROM, FIG7_SECONDS, 1e-3)
+    f = -eq10_force(t)
+    peak = float(-np.min(eq10_force(np.arange(0.0, FIG7_SECONDS, 1e-3))))  # 46.2 N at t = 1 s
+    ks = np.geomspace(10.0, 5000.0, 2000)
+    gap0 = z_ref - surface_z
+    r0 = np.maximum(f[None] - ks[:, None] * gap0, 0.0) / (1.0 + ks[:, None] / pad_stiffness)
+    r5 = np.maximum(f[None] - ks[:, None] * (gap0 + 0.05), 0.0) / (1.0 + ks[:, None] / pad_stiffness)
+    rmse = np.sqrt(np.mean((r0 - f[None]) ** 2, axis=1))
+    ratio = r5.mean(axis=1) / f.mean()
+    k_rmse = float(ks[rmse <= FIG7_RMSE_TARGET].max())
+    k_ratio = float(ks[ratio >= FIG7_RATIO_TARGET].max())
+    k_floor = float(peak / (z_ref - floor_z))
+    return {
+        "k_max_for_rmse_target_n_per_m": k_rmse,
+        "k_max_for_ratio_target_n_per_m": k_ratio,
+        "k_min_above_floor_n_per_m": k_floor,
+        "floor_gap_m": float(z_ref - floor_z),
+        "floor_gap_needed_m": float(peak / k_ratio),
+        "all_three_possible": bool(k_floor <= min(k_rmse, k_ratio)),
+    }
+
 
 FIG7_CLAIMS = {
     "table_0": "close tracking: F^P = 0 at the demonstrated height",
@@ -132,12 +196,14 @@ FIG7_CLAIMS = {
 def run_fig7(context: Context) -> list[Row]:
     """Seed 001 sec. 3.2, Fig. 7 (module docstring); the stiffness is the learned ``Khat`` at mid-stroke (5 episodes
     per case; quick: 1). The full run also repeats each case with the vertical stiffness replaced by each of
-    :data:`FIG7_K_SWEEP` (the trade-off between the -5 cm and the no-table cases)."""
+    :data:`FIG7_K_SWEEP` (the trade-off between the -5 cm and the no-table cases); every row carries
+    :func:`spring_bounds` for the scene (``spring_bounds``: no single spring meets all three statements here)."""
     policy = _policy(context, "position_force")
     targets, stiffness, _ = _profile(policy.model, 1.0 / policy.control_hz)
     mid = len(targets) // 2
     target = np.array([*BOARD_CENTER, targets[mid, 2]])  # the vertical reference: the demonstrated height
     k_mid = stiffness[mid]
+    bounds = spring_bounds(float(target[2]), IRON.pad.stiffness, SURFACE_Z, TABLE_TOP_Z)
     episodes = 1 if context.quick else 5
     rows, curves = [], {}
     for label, offset in FIG7_CASES:
@@ -158,6 +224,7 @@ def run_fig7(context: Context) -> list[Row]:
             "k_vertical_n_per_m": float(k_mid[2, 2]),
             "reference_height_m": float(target[2]),
             "k_vertical_sweep": sweep,
+            "spring_bounds": bounds,
         }
         rows.append(Row(label, {"table_offset": offset}, episodes, fig7_metrics(runs, offset is not None), {}, extra))
     _plot_fig7(context, curves, float(target[2]))
