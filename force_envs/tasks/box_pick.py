@@ -47,12 +47,21 @@ Action: the base env's mode plus one trailing gripper command in [-1, 1] (+1 ope
 
 Reward (per control step, dense, from hidden state), the sum of three terms, each also in ``info`` (keyword
 defaults in brackets; d_reach is the TCP-to-target-box distance (m), d_place the target's horizontal distance from
-the place location (m), g = ``reward_distance_gain`` (10 per m)):
+the place location (m), g = ``reward_distance_gain`` (10 per m)). The first two are potential-based shaping (Ng et
+al. 1999), each the change since the previous step of its part of a potential Phi = Phi_reach + Phi_place (both
+0 on an episode's first step):
 
-* ``reward_reach``: ``reward_reach_weight`` (0.1) x (1 - tanh(g d_reach)) while the target is not picked, else 0;
-* ``reward_place``: ``reward_place_weight`` (0.5) x (2 - tanh(g d_place)) while it is picked, else 0 (the offset 2
-  makes holding the box pay more per step than reaching it ever does, at the default weights);
+* ``reward_reach``: the change of Phi_reach = ``reward_reach_weight`` (1) x (1 - tanh(g d_reach)) until the target
+  is first picked, ``reward_reach_weight`` from then on;
+* ``reward_place``: the change of Phi_place = 0 until the target is first picked, ``reward_place_weight`` (3) x
+  (1 - tanh(g d_place)) from then on (wherever the box is: held, dropped or placed);
 * ``reward_success``: +``reward_success_weight`` (10) on the step of success.
+
+The shaping sums to Phi's change over the episode (at most reach + place weight, 4 by default), so it cannot be
+farmed and does not depend on the control rate or the episode's length. Paid per step (this reward's first form,
+0.1 x (1 - tanh(g d_reach)) before the pick and 0.5 x (2 - tanh(g d_place)) while picked), holding the box over the
+place location until the time limit earned 167 at 25 Hz (40 s), pressing the box top without picking it 87,
+against 102 for placing it (issue 25, tests/test_reward_exploits.py).
 
 Episode end: terminated on success; truncated at ``max_episode_seconds`` (40 s), on physics divergence or on a
 protective stop (the true force on the tool above ``max_contact_force`` = 150 N; the teacher peaks at 4 N).
@@ -77,7 +86,7 @@ Constructor keywords:
   ``options={"arrangement": ...}`` overrides it for one episode.
 * ``box_mass`` (0.25): kg per box, in [0.1, 0.6].
 * ``placement_noise`` (0.004): m, see above; in [0, 0.01].
-* The reward's plain floats (see "Reward"): ``reward_reach_weight`` (0.1), ``reward_place_weight`` (0.5),
+* The reward's plain floats (see "Reward"): ``reward_reach_weight`` (1.0), ``reward_place_weight`` (3.0),
   ``reward_success_weight`` (10.0), all >= 0, and ``reward_distance_gain`` (10.0 per m, > 0).
 
 Version history: v0 (this file) initial.
@@ -194,8 +203,8 @@ class BoxPickTask(Task):
         arrangement: Sequence[str] | None = None,
         box_mass: float = 0.25,
         placement_noise: float = 0.004,
-        reward_reach_weight: float = 0.1,
-        reward_place_weight: float = 0.5,
+        reward_reach_weight: float = 1.0,
+        reward_place_weight: float = 3.0,
         reward_success_weight: float = 10.0,
         reward_distance_gain: float = 10.0,
     ) -> None:
@@ -296,6 +305,7 @@ class BoxPickTask(Task):
         self._free_time = TOUCH_GAP
         self._in_contact = False
         self._picked_ever = False
+        self._potential: tuple[float, float] | None = None  # (Phi_reach, Phi_place) of the previous step
         self._success_time = float("nan")
         self._data = data
         return np.asarray(START_POS), frame_quat(np.array([0.0, 0.0, -1.0]), np.array([1.0, 0.0, 0.0]))
@@ -349,14 +359,14 @@ class BoxPickTask(Task):
             success = math.sqrt(vx * vx + vy * vy + vz * vz) < REST_SPEED and not self._disturbed(data)
         if success:
             self._success_time = state.time
-        gain = self.reward_distance_gain
-        if picked:
-            reach, place = 0.0, self.reward_place_weight * (2.0 - math.tanh(gain * d_place))
-        else:
-            px, py, pz = state.tcp_pos
-            d_reach = math.sqrt((px - bx) ** 2 + (py - by) ** 2 + (pz - bz) ** 2)
-            reach, place = self.reward_reach_weight * (1.0 - math.tanh(gain * d_reach)), 0.0
-        terms = {"reward_reach": reach, "reward_place": place, "reward_success": self.reward_success_weight * success}
+        potential = self._potential_of(state.tcp_pos, (bx, by, bz), d_place)
+        last = potential if self._potential is None else self._potential
+        self._potential = potential
+        terms = {
+            "reward_reach": potential[0] - last[0],
+            "reward_place": potential[1] - last[1],
+            "reward_success": self.reward_success_weight * success,
+        }
         info = {
             "is_success": success,
             "picked": picked,
@@ -370,6 +380,17 @@ class BoxPickTask(Task):
             **terms,
         }
         return reward_sum(terms), success, info
+
+    def _potential_of(self, tcp_pos: np.ndarray, box: Sequence[float], d_place: float) -> tuple[float, float]:
+        """(Phi_reach, Phi_place) of the shaping potential (module docstring): toward the target box until it is
+        first picked, then the box toward the place location."""
+        gain = self.reward_distance_gain
+        if self._picked_ever:
+            return self.reward_reach_weight, self.reward_place_weight * (1.0 - math.tanh(gain * d_place))
+        px, py, pz = tcp_pos
+        bx, by, bz = box
+        d_reach = math.sqrt((px - bx) ** 2 + (py - by) ** 2 + (pz - bz) ** 2)
+        return self.reward_reach_weight * (1.0 - math.tanh(gain * d_reach)), 0.0
 
     def episode_metrics(self) -> dict[str, Any]:
         return {

@@ -44,13 +44,19 @@ Observation: the base env's keys (see :mod:`force_envs.env`) plus the task's pub
 and with ``privileged=True``: ``priv_contact_force`` (1,) the true normal contact force (N),
 ``priv_workpiece_offset`` (2,) the workpiece offset (m), ``priv_glue_front`` (1,) the glued arc length (m).
 
-Reward (per control step, dense), the sum of four terms, each also in ``info`` (keyword defaults in brackets):
+Reward (per control step, dense), the sum of five terms, each also in ``info`` (keyword defaults in brackets):
 
 * ``reward_progress``: ``reward_progress_weight`` (20) x the glue front gained / path length;
 * ``reward_path``: -``reward_path_weight`` (0.1) x min(path error / ``reward_path_scale`` (5 mm), 1);
 * ``reward_component``: -``reward_component_weight`` (1) while the tool touches a component;
-* ``reward_force``: in contact, ``reward_force_weight`` (0.1) x (1 - min(|F_n - F_set| / F_set, 1)), F_n the true
-  normal contact force; 0 out of contact.
+* ``reward_force``: ``reward_force_weight`` (10) x (1 - min(|F_n - F_set| / F_set, 1)) x the glue front gained /
+  path length, F_n the true normal contact force: the force is paid per fraction of the path glued;
+* ``reward_success``: +``reward_success_weight`` (10) on the step the episode terminates successfully.
+
+The force term sums to at most its weight over the path, whatever the episode's length and the control rate: paid
+per step in contact (this reward's first form, 0.1 a step), pressing at the path start without moving earned 44 at
+25 Hz and 220 at 125 Hz, and leaving the tip on the board at the path end 64 and 238, against 37 and 104 for gluing
+the path and retracting; now the retraction pays most (issue 25, tests/test_reward_exploits.py).
 
 Glue model: a constant-flow dispenser (:data:`GLUE_FLOW` = 10 mm^3/s) lays glue wherever the tip is in contact with
 the workpiece; glue within :data:`PATH_TOLERANCE` (2.5 mm) of the path lands on it, the rest is off the path. The
@@ -87,7 +93,8 @@ component touched.
 Keywords: ``workpiece`` (``"pcb"`` | ``"membrane"``, default ``"pcb"``): seed 002 Fig. 6 / Fig. 8;
 ``process_force`` (N, default 5.0, in (0, 20]): seed 002 sec. 5.2 uses 5 N; the reward's plain floats (see
 "Reward"): ``reward_progress_weight`` (20.0), ``reward_path_weight`` (0.1), ``reward_component_weight`` (1.0),
-``reward_force_weight`` (0.1), all >= 0 (each enters with the sign shown), and ``reward_path_scale`` (0.005 m, > 0).
+``reward_force_weight`` (10.0), ``reward_success_weight`` (10.0), all >= 0 (each enters with the sign shown), and
+``reward_path_scale`` (0.005 m, > 0).
 
 Teacher (``demos/glue_teacher.py``, seed 002's single kinesthetic demonstration through the adaptive admittance of
 :mod:`force_envs.control.admittance`, at 500 Hz), 50 seeded Jaco episodes each (measured 2026-12-12): pcb 50/50
@@ -271,7 +278,8 @@ class GlueTask(Task):
         reward_path_weight: float = 0.1,
         reward_path_scale: float = 0.005,
         reward_component_weight: float = 1.0,
-        reward_force_weight: float = 0.1,
+        reward_force_weight: float = 10.0,
+        reward_success_weight: float = 10.0,
     ) -> None:
         if workpiece not in WORKPIECES:
             raise ValueError(f"workpiece must be one of {WORKPIECES}, got {workpiece!r}")
@@ -281,6 +289,7 @@ class GlueTask(Task):
         self.reward_path_scale = check_real("reward_path_scale", reward_path_scale, 0.0, low_open=True, unit="m")
         self.reward_component_weight = check_real("reward_component_weight", reward_component_weight, 0.0)
         self.reward_force_weight = check_real("reward_force_weight", reward_force_weight, 0.0)
+        self.reward_success_weight = check_real("reward_success_weight", reward_success_weight, 0.0)
         self.workpiece = workpiece
         self._vertices = PCB_PATH if workpiece == "pcb" else MEMBRANE_PATH
         self._table = MEMBRANE.table() if workpiece == "membrane" else None
@@ -462,15 +471,17 @@ class GlueTask(Task):
                 self._err_max = max(self._err_max, err)
         end = self._points[-1]
         self._retracted = self._done_path and not in_contact and state.tcp_pos[2] >= end[2] + RETRACT_HEIGHT
+        terminated = self._retracted
+        success = bool(terminated and self._succeeded(self.episode_metrics()))
         terms = {
             "reward_progress": self.reward_progress_weight * gained / self.length,
             "reward_path": -self.reward_path_weight * min(err / self.reward_path_scale, 1.0),
             "reward_component": -self.reward_component_weight * touching_part,
-            "reward_force": self._force_term(f_n) if in_contact else 0.0,
+            "reward_force": self._force_term(f_n) * gained / self.length if gained else 0.0,
+            "reward_success": self.reward_success_weight * success,
         }
-        terminated = self._retracted
         info = {
-            "is_success": bool(terminated and self._succeeded(self.episode_metrics())),
+            "is_success": success,
             "contact_force_true": f_n,
             "in_contact": in_contact,
             "glue_front": self._front,
@@ -479,7 +490,8 @@ class GlueTask(Task):
         return reward_sum(terms), terminated, info
 
     def _force_term(self, f_n: float) -> float:
-        """The reward for pressing the true normal force ``f_n`` (N) against the set process force."""
+        """The reward per path glued for pressing the true normal force ``f_n`` (N) against the set process
+        force."""
         f_set = self.process_force
         return self.reward_force_weight * (1.0 - min(abs(f_n - f_set) / f_set, 1.0))
 

@@ -24,14 +24,18 @@ Observation: the base env's keys (see :mod:`force_envs.env`) plus
 and with ``privileged=True``: ``priv_force_target`` (1,) F* at the contact point (N), ``priv_contact_force`` (1,)
 the true normal contact force (N), ``priv_path_angle`` (1,) the path angle (deg).
 
-Reward (per control step, dense), the sum of three terms, each also in ``info`` (keyword defaults in brackets):
+Reward (per control step, dense), the sum of four terms, each also in ``info`` (keyword defaults in brackets):
 
 * ``reward_progress``: ``reward_progress_weight`` (20) x the progress gained (a fraction of the path);
 * ``reward_path``: -``reward_path_weight`` (0.1) x min(path error / ``reward_path_scale`` (0.01 m), 1);
-* ``reward_force``: in contact, ``reward_force_weight`` (0.1) x (1 - min(|F_n - F*| / ``reward_force_scale``
-  (3 N), 1)), with F_n the true normal contact force; 0 out of contact.
+* ``reward_force``: ``reward_force_weight`` (10) x (1 - min(|F_n - F*| / ``reward_force_scale`` (3 N), 1)) x the
+  progress gained, with F_n the true normal contact force: the force is paid per fraction of the path polished;
+* ``reward_success``: +``reward_success_weight`` (10) on the step the episode terminates successfully.
 
-Terms use hidden state, as rewards may.
+Terms use hidden state, as rewards may. The force term sums to at most its weight over the path, whatever the
+episode's length and the control rate: paid per step in contact (this reward's first form, 0.1 a step), pressing
+at the path start without moving earned 26 at 25 Hz and 128 at 125 Hz, and lingering in contact short of the end
+44 and 148, against 32 and 79 for polishing to the end; now the end pays most (issue 25, tests/test_reward_exploits.py).
 
 Episode end: terminated when progress >= 0.98 (the pad has polished to the end of the path); truncated at
 ``max_episode_seconds`` (12 s), on physics divergence or on a protective stop (the true force on the tool above
@@ -47,9 +51,9 @@ force (``contact_force_true`` per step), never from the F/T reading a policy see
 
 Keywords: ``workpiece`` (a :class:`~force_envs.sim.heightfield.Workpiece`, default :data:`WORKPIECE`, seed 000
 Fig. 6's kind of curved part) and the reward's plain-float weights and scales above: ``reward_progress_weight``
-(20.0), ``reward_path_weight`` (0.1), ``reward_path_scale`` (0.01 m), ``reward_force_weight`` (0.1),
-``reward_force_scale`` (3.0 N); weights >= 0 (each enters with the sign shown), scales > 0. Bad values raise
-``ValueError`` (``TypeError`` for a non-number).
+(20.0), ``reward_path_weight`` (0.1), ``reward_path_scale`` (0.01 m), ``reward_force_weight`` (10.0),
+``reward_force_scale`` (3.0 N), ``reward_success_weight`` (10.0); weights >= 0 (each enters with the sign shown),
+scales > 0. Bad values raise ``ValueError`` (``TypeError`` for a non-number).
 
 Version history: v0 (this file) initial.
 """
@@ -141,8 +145,9 @@ class PolishTask(Task):
         reward_progress_weight: float = 20.0,
         reward_path_weight: float = 0.1,
         reward_path_scale: float = 0.01,
-        reward_force_weight: float = 0.1,
+        reward_force_weight: float = 10.0,
         reward_force_scale: float = 3.0,
+        reward_success_weight: float = 10.0,
     ) -> None:
         if not isinstance(workpiece, Workpiece):
             raise TypeError(f"workpiece must be a force_envs.sim.heightfield.Workpiece, got {workpiece!r}")
@@ -152,6 +157,7 @@ class PolishTask(Task):
         self.reward_path_scale = check_real("reward_path_scale", reward_path_scale, 0.0, low_open=True, unit="m")
         self.reward_force_weight = check_real("reward_force_weight", reward_force_weight, 0.0)
         self.reward_force_scale = check_real("reward_force_scale", reward_force_scale, 0.0, low_open=True, unit="N")
+        self.reward_success_weight = check_real("reward_success_weight", reward_success_weight, 0.0)
         self._surface = workpiece.table()
         self.path_angle = 0.0
         self._points = np.zeros((N_WAYPOINTS, 3))
@@ -252,13 +258,15 @@ class PolishTask(Task):
             self._n_in_band += abs(f_n - f_star) <= FORCE_BAND
         self._last = (f_n, f_star, err, in_contact)
         terminated = self._progress >= 0.98
+        success = bool(terminated and self._in_band() >= 0.8)
         terms = {
             "reward_progress": self.reward_progress_weight * gained,
             "reward_path": -self.reward_path_weight * min(err / self.reward_path_scale, 1.0),
-            "reward_force": self._force_term(f_n, f_star) if in_contact else 0.0,
+            "reward_force": self._force_term(f_n, f_star) * gained if gained else 0.0,
+            "reward_success": self.reward_success_weight * success,
         }
         info = {
-            "is_success": bool(terminated and self._in_band() >= 0.8),
+            "is_success": success,
             "contact_force_true": f_n,
             "force_target": f_star,
             "in_contact": in_contact,
@@ -268,7 +276,8 @@ class PolishTask(Task):
         return reward_sum(terms), terminated, info
 
     def _force_term(self, f_n: float, f_star: float) -> float:
-        """The reward for pressing the true normal force ``f_n`` (N) where the worker presses ``f_star`` (N)."""
+        """The reward per path polished for pressing the true normal force ``f_n`` (N) where the worker presses
+        ``f_star`` (N)."""
         return self.reward_force_weight * (1.0 - min(abs(f_n - f_star) / self.reward_force_scale, 1.0))
 
     def _in_band(self) -> float:

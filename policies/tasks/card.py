@@ -28,6 +28,13 @@ if TYPE_CHECKING:
 FitFunction = Callable[..., "TaskPolicy"]
 
 
+def higher_is_better(metric: str) -> bool:
+    """The direction of a result key (docs/design.md "Result files"), the one rule every table, learning curve,
+    model selection and RL report reads: keys ending in ``_rate`` or ``_fraction`` are in [0, 1] and higher is
+    better; every other key (an RMSE, a time, an error, a force, an energy) is lower-is-better."""
+    return metric.endswith(("_rate", "_fraction"))
+
+
 @dataclass(frozen=True)
 class PolicySpec:
     """One registered policy of a task.
@@ -146,7 +153,12 @@ class TaskCard:
         experiments: the paper experiments (``force-envs reproduce``) that reproduce them.
         metrics: the task's reported metrics, main first: result key (snake_case with its unit, docs/design.md
             "Result files") -> the env's ``info`` key at the episode end. Tables, learning curves and the matrix
-            read the env's metrics through this one mapping.
+            read the env's metrics through this one mapping. The main one is what RL selects models by (after the
+            success rate) and its report normalises between scratch and the teacher, in the direction of
+            :func:`higher_is_better`: a measure of how well the task was done that doing nothing does not win
+            (not a force peak or a touch count), with room beyond success (a residual agent is kept only where it
+            beats its base), best also finite on failed episodes (NaN counts as the worst in model selection and
+            leaves a run out of the report's aggregate).
         rl: the RL settings, ``None`` where the task is not set up for RL.
         bench: the bench settings.
     """

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from policies.tasks.card import PolicySpec, TaskCard
+from policies.tasks.card import PolicySpec, RLSettings, TaskCard
 from policies.tasks.glue.experiments import EXECUTION, METRICS
 from policies.tasks.glue.fit import fit
 from policies.tasks.glue.policy import GluePolicy
@@ -24,4 +24,5 @@ CARD = TaskCard(
     ),
     experiments=(EXECUTION,),
     metrics=METRICS,
+    rl=RLSettings("lfd"),
 )

@@ -26,7 +26,7 @@ from __future__ import annotations
 import functools
 
 from policies.skills.pd_mixture_force_profile.fit import fit_policy
-from policies.tasks.card import PolicySpec, TaskCard
+from policies.tasks.card import PolicySpec, RLSettings, TaskCard
 from policies.tasks.iron.experiments import EXPERIMENTS, METRICS, TASK
 
 CONTROL_HZ = 125.0  # the teachers' rate (demos.iron_teacher.RATE_HZ)
@@ -72,4 +72,5 @@ CARD = TaskCard(
     policies=POLICIES,
     experiments=EXPERIMENTS,
     metrics=METRICS,
+    rl=RLSettings("position_force"),
 )

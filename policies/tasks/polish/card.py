@@ -65,7 +65,7 @@ CARD = TaskCard(
         ),
     ),
     experiments=(EXPERIMENT,),
-    metrics=METRICS,
+    metrics={"force_in_band_fraction": METRICS["force_in_band_fraction"], **METRICS},  # the main one first
     rl=RLSettings("lfd"),
     bench=BenchSettings(workload=stroke, workload_rates=(20.0, 125.0)),
 )

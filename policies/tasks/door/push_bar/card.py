@@ -17,7 +17,7 @@ import functools
 
 from demos.door_teacher import K_RANGE, PUSH_BAR_HZ, REPLAY_ROT_STIFFNESS
 from policies.skills.pd_mixture_force_profile.fit import fit_policy
-from policies.tasks.card import PolicySpec, TaskCard
+from policies.tasks.card import PolicySpec, RLSettings, TaskCard
 from policies.tasks.door.push_bar.experiments import DOOR_PUSH_BAR, METRICS, TASK
 
 FIT_OPTIONS = {"n_states": 20, "k_range": K_RANGE, "force_k_range": (100.0, 1000.0), "beta_f": 3.0}
@@ -60,4 +60,5 @@ CARD = TaskCard(
     policies=POLICIES,
     experiments=(DOOR_PUSH_BAR,),
     metrics=METRICS,
+    rl=RLSettings("position_force"),
 )
