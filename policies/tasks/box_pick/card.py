@@ -3,7 +3,7 @@
 
 from policies.tasks.box_pick.experiments import EXPERIMENTS, METRICS
 from policies.tasks.box_pick.fit import CONTROL_HZ, TASK, fit
-from policies.tasks.card import PolicySpec, TaskCard
+from policies.tasks.card import PolicySpec, RLSettings, TaskCard
 
 CARD = TaskCard(
     key=TASK,
@@ -21,4 +21,5 @@ CARD = TaskCard(
     ),
     experiments=EXPERIMENTS,
     metrics=METRICS,
+    rl=RLSettings("skill_tree"),
 )
