@@ -52,11 +52,14 @@ garment top; the table top, 0, without a board), ``priv_contact_force`` (1,) the
 Action: any mode of :mod:`force_envs.control.action_modes`. Episode start: the iron 25-35 mm above the *nominal*
 garment height over the path start (+-5 mm in x and y), so the start pose does not reveal the board height.
 
-Reward (per control step), the sum of three terms, each also in ``info`` (keyword defaults in brackets):
+Reward (per control step), the sum of four terms, each also in ``info`` (keyword defaults in brackets):
 
 * ``reward_pressed``: ``reward_pressed_weight`` (10) x the pressed fraction gained (negative when wrinkling);
 * ``reward_progress``: ``reward_progress_weight`` (5) x the progress gained;
-* ``reward_path``: -``reward_path_weight`` (0.05) x min(path error / ``reward_path_scale`` (20 mm), 1).
+* ``reward_path``: -``reward_path_weight`` (0.05) x min(path error / ``reward_path_scale`` (20 mm), 1);
+* ``reward_success``: ``reward_success_weight`` (10) on the step the episode terminates successfully (the S ironed
+  to its end). Without it, ironing 97 % of the S and holding still to the time limit (successful at truncation)
+  earned as much as finishing (13.8 against 14.3 per episode, tests/test_reward_exploits.py).
 
 Episode end: terminated when progress >= 0.99 (the S has been ironed to its end: progress is the ironed arc length /
 path length, advancing only in contact with the garment within 10 mm of the path and by at most 10 mm a step, so
@@ -70,8 +73,8 @@ of the TCP from the S path), ``path_error_max``, ``contact_fraction``, ``mean_fo
 :class:`force_envs.reference.DemoReference` given as ``reset(options={"reference": ref})`` (kept until another is
 given), ``force_rmse_demo`` (N, the RMSE against the demonstrated force profile), ``pos_rmse`` (m) and
 ``rot_rmse_deg``; NaN without one. Per step: ``contact_force_true``, ``in_contact``, ``pressed_fraction``,
-``progress``, ``path_error`` (now) and the reward terms ``reward_pressed``, ``reward_progress``, ``reward_path``
-(their sum is the reward). Success (``is_success``): progress >= 0.95, pressed_fraction >=
+``progress``, ``path_error`` (now) and the reward terms ``reward_pressed``, ``reward_progress``, ``reward_path``,
+``reward_success`` (their sum is the reward). Success (``is_success``): progress >= 0.95, pressed_fraction >=
 :data:`PRESSED_MIN` (0.9) and path_error <= :data:`PATH_ERROR_MAX` (10 mm), all from the simulator's ground truth
 (contact sensor, TCP pose), never from the F/T reading a policy sees.
 
@@ -82,8 +85,8 @@ Keywords:
   iron, the iron is held over the table 0.2 m below). Any number in [-0.10, 0.05] is accepted; others raise
   ``ValueError``.
 * The reward's plain floats (see "Reward"): ``reward_pressed_weight`` (10.0), ``reward_progress_weight`` (5.0),
-  ``reward_path_weight`` (0.05), all >= 0 (each enters with the sign shown), and ``reward_path_scale`` (0.02 m,
-  > 0).
+  ``reward_path_weight`` (0.05), ``reward_success_weight`` (10.0), all >= 0 (each enters with the sign shown), and
+  ``reward_path_scale`` (0.02 m, > 0).
 
 Fig. 7 (seed 001 sec. 3.2, eq. 10): hold the iron over the garment centre with the vertical reference fixed at the
 nominal garment height and feed forward the dynamic profile F3 = -A [1 + e^(-t/6) sin(pi t - pi/2)], A = 25 N
@@ -275,6 +278,7 @@ class IronTask(Task):
         reward_progress_weight: float = 5.0,
         reward_path_weight: float = 0.05,
         reward_path_scale: float = 0.02,
+        reward_success_weight: float = 10.0,
     ) -> None:
         if table_offset is not None:
             table_offset = check_real("table_offset (or None: no board)", table_offset, *OFFSET_RANGE, unit="m")
@@ -282,6 +286,7 @@ class IronTask(Task):
         self.reward_progress_weight = check_real("reward_progress_weight", reward_progress_weight, 0.0)
         self.reward_path_weight = check_real("reward_path_weight", reward_path_weight, 0.0)
         self.reward_path_scale = check_real("reward_path_scale", reward_path_scale, 0.0, low_open=True, unit="m")
+        self.reward_success_weight = check_real("reward_success_weight", reward_success_weight, 0.0)
         self.table_offset = table_offset
         self.has_board = table_offset is not None
         #: Actual height (m) of the surface below the iron: garment top, or the table without a board.
@@ -427,14 +432,16 @@ class IronTask(Task):
                 self._n_back += 1
                 self._sum_back += force
         self._log.append(state.tcp_pos, state.tcp_quat, state.wrench_world[:3])
+        terminated = self._progress >= TERMINATE_PROGRESS
+        success = self._success()
         terms = {
             "reward_pressed": self.reward_pressed_weight * (self._pressed_fraction - before),
             "reward_progress": self.reward_progress_weight * gained,
             "reward_path": -self.reward_path_weight * min(err / self.reward_path_scale, 1.0),
+            "reward_success": self.reward_success_weight if terminated and success else 0.0,
         }
-        terminated = self._progress >= TERMINATE_PROGRESS
         info = {
-            "is_success": self._success(),
+            "is_success": success,
             "contact_force_true": force,
             "in_contact": in_contact,
             "pressed_fraction": self._pressed_fraction,
