@@ -1,5 +1,6 @@
 """BoxPick skill policy (seed 004): the tree learned from the two recorded demos, contact-triggered HE stops that
-re-parameterise the children, touch-only execution on an unseen arrangement, save/load, the quick experiment."""
+re-parameterise the children, the tare and the touch test derived from its noise, touch-only execution on an unseen
+arrangement (ideal and biased, noisy sensor), save/load, the quick experiment."""
 
 from __future__ import annotations
 
@@ -11,9 +12,11 @@ import pytest
 
 import force_envs  # noqa: F401
 import policies
+from force_envs.ft_sensor import FTNoise
 from policies.experiments import Context, cached_dataset
 from policies.models.segmentation import Label
 from policies.models.skill_tree import ROOT, SkillTree
+from policies.models.tare import Tare, lowpass_alpha, lowpass_noise_gain
 from policies.protocol import public_observation
 from policies.tasks.box_pick.card import CARD
 from policies.tasks.box_pick.data import load_episodes
@@ -54,11 +57,18 @@ def test_tree_learned_from_the_two_recorded_demos_has_fig3_shape(learned):
     assert np.isfinite(he[:, 0]).all() and (he[:, 0] > 0.2).all() and np.isnan(learned.thresholds[2:]).all()
 
 
+#: A sensor offset (N, N m; sensor frame) the scripted observations carry: the tare must take it out.
+OFFSET = np.array([2.0, -3.0, 1.5, 0.1, -0.2, 0.05])
+
+
 def _obs(pos, force=(0.0, 0.0, 0.0), opening: float = 0.09) -> dict[str, np.ndarray]:
+    """The tool pointing down (tool x = base x, tool y = -base y, tool z = -base z), external force ``force``
+    (base frame, N), read through a sensor with :data:`OFFSET`."""
+    f = np.asarray(force, dtype=float) * [1.0, -1.0, -1.0]
     return {
         "tcp_pos": np.asarray(pos, dtype=float),
         "tcp_quat": np.array([0.0, 1.0, 0.0, 0.0]),
-        "wrench_world": np.r_[force, 0.0, 0.0, 0.0],
+        "wrench": np.r_[f, 0.0, 0.0, 0.0] + OFFSET,
         "gripper": np.array([opening]),
     }
 
@@ -71,6 +81,11 @@ def test_contact_stops_he_and_reparameterises_its_children(learned):
     policy = learned.policy
     start = np.array([0.48, 0.20, 0.12])
     _, state = policy.predict(_obs(start), None, episode_start=True)
+    while state.phase == "tare":  # the start pose held while the sensor is tared: its offset is removed
+        _, state = _drive(policy, state, start)
+    assert state.skill == 0 and state.phase == "move"
+    np.testing.assert_allclose(state.offset, OFFSET)
+    np.testing.assert_array_equal(state.thresholds[:2], policy.thresholds[:2])  # a quiet sensor: the learned ones
     nominal = SkillTree(state.relations, policy.tree.skills, policy.tree.anchors)  # state.relations: updated below
     nominal_contact, nominal_he1, nominal_gc2, place = (
         nominal.relations.goal(0),
@@ -133,8 +148,49 @@ def test_touch_only_policy_picks_an_unseen_arrangement_reading_no_privileged_key
     finally:
         env.close()
     assert info["is_success"] and info["target"] == "p22" and not info["boxes_disturbed"]
-    assert _KeyLog.read == {"tcp_pos", "tcp_quat", "wrench_world", "gripper"}
+    assert _KeyLog.read == {"tcp_pos", "tcp_quat", "wrench", "gripper"}
     assert any(k.startswith("priv_") for k in obs)
+
+
+def test_touch_test_is_derived_from_the_tared_noise(learned):
+    """The thresholds are the learned ones raised to k times the tared noise's RMS norm, behind the weakest
+    first-order low-pass (at most seed 004's 1 Hz) that brings that floor down to the smallest learned one."""
+    policy = learned.policy
+    rng = np.random.default_rng(0)
+    std = np.array([0.7, 0.7, 0.7, 0.05, 0.05, 0.05])
+    tare = Tare()
+    for sample in rng.normal(OFFSET, std, size=(15, 6)):
+        tare = tare.add(sample)
+    thresholds, alpha = policy.detection(tare)
+    k, n = policy.params.noise_factor, tare.count
+    alpha_min = lowpass_alpha(policy.params.min_filter_hz, 1.0 / policy.control_hz)
+    for m, channels in enumerate((slice(0, 3), slice(3, 6))):
+        floor = k * np.linalg.norm(tare.std[channels]) * np.sqrt(1 + 1 / n)
+        assert floor > np.nanmin(policy.thresholds[:, m])  # this noise is above the learned thresholds
+        a = alpha[channels][0]
+        np.testing.assert_allclose(alpha[channels], a)
+        assert alpha_min <= a < 1.0
+        filtered = floor * lowpass_noise_gain(a)
+        assert filtered == pytest.approx(np.nanmin(policy.thresholds[:, m])) or a == pytest.approx(alpha_min)
+        np.testing.assert_allclose(thresholds[:2, m], np.maximum(policy.thresholds[:2, m], filtered))
+    assert np.isnan(thresholds[2:]).all()
+    # an ideal sensor: no filter, the learned thresholds
+    quiet, ones = policy.detection(Tare().add(OFFSET).add(OFFSET))
+    np.testing.assert_array_equal(quiet, policy.thresholds)
+    np.testing.assert_array_equal(ones, 1.0)
+
+
+def test_policy_picks_through_a_biased_noisy_sensor(learned):
+    """A wrench estimate's noise (0.7 N, 0.05 N m) and a per-episode offset (3 N, 0.2 N m) far above the learned
+    thresholds (0.7-1.2 N): the tare takes the offset out and the touch test clears the noise."""
+    noise = FTNoise(noise_std=(0.7,) * 3 + (0.05,) * 3, bias_std=(3.0,) * 3 + (0.2,) * 3)
+    env = _env(ft_noise=noise)
+    try:
+        for seed, arrangement in ((11, ("p11",)), (12, ("p11", "p21", "p22"))):
+            *_, (_, info) = _run(env, learned.policy, seed, arrangement)
+            assert info["is_success"] and not info["boxes_disturbed"], (seed, info)
+    finally:
+        env.close()
 
 
 def test_save_load_round_trip_gives_identical_actions(learned, tmp_path):

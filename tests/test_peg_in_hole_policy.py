@@ -1,4 +1,5 @@
-"""Seed 000 sec. 4.2 peg-in-hole policies: data, GMM fit, eq. 12, gamma(alpha), phases, controllers A-D, replay."""
+"""Seed 000 sec. 4.2 peg-in-hole policies: data, GMM fit, eq. 12, gamma(alpha), the tare and the contact limits
+from its noise, phases, controllers A-D (ideal and biased, noisy sensor), replay."""
 
 from __future__ import annotations
 
@@ -7,8 +8,10 @@ import numpy as np
 import pytest
 
 import force_envs  # noqa: F401
+from force_envs.ft_sensor import FTNoise
 from policies import load, save
 from policies.experiments import cached_dataset
+from policies.models.tare import Tare, lowpass_noise_gain
 from policies.protocol import public_observation, rollout
 from policies.tasks.peg_in_hole.card import CARD
 from policies.tasks.peg_in_hole.data import SENSOR_TO_TIP, insertion_data, tip_torque
@@ -24,6 +27,7 @@ from policies.tasks.peg_in_hole.policy import (
     CONTROLLERS,
     DT,
     POLICY_KEYS,
+    ContactLimits,
     PegInHolePolicy,
     Phase,
     gamma,
@@ -98,8 +102,14 @@ def test_eq12_integrates_a_constant_angular_velocity():
     np.testing.assert_allclose(step, np.eye(3) + DT * skew(omega), atol=1e-5)
 
 
+#: A sensor offset (N, N m; sensor frame) the scripted observations carry: the tare must take it out (about the
+#: tip it reads as 0.25 N m, more than the phase 3 -> 4 bound m0 = 0.1 N m).
+OFFSET = np.array([2.0, -1.5, 1.0, 0.03, -0.02, 0.01])
+
+
 def _obs(z: float, fz: float, fxy=(0.0, 0.0), torque=(0.0, 0.0), t: float = 0.0) -> dict[str, np.ndarray]:
-    """A public observation with the peg pointing down at (0.45, 0.10, z) and external force (fxy, fz) (world)."""
+    """A public observation with the peg pointing down at (0.45, 0.10, z) and external force (fxy, fz) (world), read
+    through a sensor with :data:`OFFSET`."""
     quat = np.array([0.0, 1.0, 0.0, 0.0])  # tool z down, tool x = base x, tool y = -base y
     f_world = np.array([fxy[0], fxy[1], fz])
     f_tool = np.array([f_world[0], -f_world[1], -f_world[2]])
@@ -109,17 +119,55 @@ def _obs(z: float, fz: float, fxy=(0.0, 0.0), torque=(0.0, 0.0), t: float = 0.0)
         "time": np.array([t]),
         "tcp_pos": np.array([0.45, 0.10, z]),
         "tcp_quat": quat,
-        "wrench": np.r_[f_tool, m_sensor],
-        "wrench_world": np.r_[f_world, m_sensor * [1, -1, -1]],
+        "wrench": np.r_[f_tool, m_sensor] + OFFSET,
         "hole_nominal_pos": np.array([0.45, 0.10, 0.10]),
         "hole_nominal_size": np.array([0.010, 0.030]),
     }
+
+
+def _tared(pol: PegInHolePolicy, st=None, t: float = 0.0, z: float = 0.13):
+    """Run the tare in free space from time ``t`` (a new episode when ``st`` is None); the state after it."""
+    k = 0
+    while True:
+        _, st = pol.predict(_obs(z, 0.0, t=t + k * DT), st, st is None)
+        k += 1
+        if st.phase != Phase.TARE:
+            return st
+
+
+def test_the_tare_removes_the_offset_and_keeps_the_program_limits(policy):
+    st = _tared(policy)
+    assert st.phase == Phase.APPROACH
+    np.testing.assert_allclose(st.tare.offset, OFFSET)
+    assert st.tare.count == round((policy.params.tare_time - policy.params.tare_settle) / DT) + 1
+    prog = policy.program
+    quiet = ContactLimits(prog.touch_threshold, prog.drop_fraction * prog.contact_force, prog.lateral_threshold, 0.1)
+    assert st.limits == quiet
+
+
+def test_contact_limits_rise_above_the_tared_noise(policy):
+    """Each threshold keeps k standard deviations of the noise its test sees (raw F_z, the filtered F_z and lateral
+    force, the filtered tip torque) away from the quiet reading."""
+    std = np.array([1.0, 1.0, 1.0, 0.05, 0.05, 0.05])
+    tare = Tare(2, np.zeros(6), std**2)  # two samples: variance m2 / 1
+    down = np.diag([1.0, -1.0, -1.0])  # the tool pointing down
+    limits = policy.contact_limits(tare, down)
+    p, k, c = policy.params, policy.params.noise_factor, np.sqrt(1.5)
+    search, torque = lowpass_noise_gain(DT / p.search_filter_time), lowpass_noise_gain(DT / p.torque_filter_time)
+    assert limits.touch == pytest.approx(k * c)  # 4.9 N > 1.5 N
+    assert limits.drop == pytest.approx(min(3.2, policy.program.contact_force - k * c * search))
+    assert limits.lateral == pytest.approx(max(5.0, k * c * np.sqrt(2) * search))
+    m = np.sqrt(2 * 0.05**2 + 2 * SENSOR_TO_TIP**2)
+    assert limits.m0 == pytest.approx(k * c * m * torque)
+    assert limits.m0 > p.m0
 
 
 def test_phases_follow_a_scripted_force_and_torque_trace(policy):
     pol = policy.with_controller("D")
     pol.reset(0)
     _, st = pol.predict(_obs(0.13, 0.0), None, True)
+    assert st.phase == Phase.TARE
+    st = _tared(pol, st, DT)
     assert st.phase == Phase.APPROACH
     _, st = pol.predict(_obs(0.1005, 3.0, t=1.0), st)  # touch: press in place
     assert st.phase == Phase.PRESS
@@ -146,9 +194,11 @@ def test_phases_follow_a_scripted_force_and_torque_trace(policy):
         _, st = pol.predict(obs, st)
         if st.phase != Phase.RETREAT:
             break
-    assert st.phase == Phase.APPROACH
+    assert st.phase == Phase.TARE  # tared again before the next search
     np.testing.assert_allclose(st.pos, [0.45, 0.10, 0.11])  # retry_lift above the nominal mouth
     assert (k + 2) * DT == pytest.approx(0.004 / 0.02, abs=DT)  # 4 mm up at retreat_speed (steps: retry + k + 1)
+    st = _tared(pol, st, 3.0 + (k + 1) * DT, z=0.11)
+    assert st.phase == Phase.APPROACH
 
 
 def _drop(pol: PegInHolePolicy, st, t: float):
@@ -164,9 +214,9 @@ def test_the_peg_sliding_across_the_face_is_no_insertion(policy):
     """Phases 3-4 hand back to the search when the tip moves a hole diameter across the peg from where the spiral
     stopped (sliding over the block face), but not when it moves that far along the peg (inserting)."""
     pol = policy.with_controller("D")
-    st = None
-    for k, obs in enumerate([_obs(0.13, 0.0), _obs(0.1005, 3.0, t=1.0), _obs(0.1005, 8.0, t=1.4)]):
-        _, st = pol.predict(obs, st, k == 0)
+    st = _tared(pol)
+    for obs in [_obs(0.1005, 3.0, t=1.0), _obs(0.1005, 8.0, t=1.4)]:
+        _, st = pol.predict(obs, st)
     st = _drop(pol, st, 1.5)
     assert st.phase == Phase.MACRO
     deeper = _obs(0.099 - 0.011, 8.0, t=1.7)
@@ -181,9 +231,9 @@ def test_the_peg_sliding_across_the_face_is_no_insertion(policy):
 def test_macro_phase_turns_the_peg_with_the_torque(policy):
     """Phase 3: the orientation target turns at 3 Sigma_B = 0.3 rad/s about the axis of the tip torque (yielding)."""
     pol = policy.with_controller("D")
-    st = None
-    for k, obs in enumerate([_obs(0.13, 0.0), _obs(0.1005, 3.0, t=1.0), _obs(0.1005, 8.0, t=1.4)]):
-        _, st = pol.predict(obs, st, k == 0)
+    st = _tared(pol)
+    for obs in [_obs(0.1005, 3.0, t=1.0), _obs(0.1005, 8.0, t=1.4)]:
+        _, st = pol.predict(obs, st)
     st = _drop(pol, st, 1.5)
     q0 = st.quat.copy()
     for k in range(10):
@@ -207,6 +257,16 @@ def test_policy_inserts_the_peg(policy, controller):
         seed=3,
         options={"hole_offset": (0.003, -0.002), "hole_tilt": (10.0, -5.0)},
     )
+    assert ep.success, ep.info
+    assert ep.info["completion_time"] < 20.0
+
+
+def test_controller_c_inserts_through_a_biased_noisy_sensor(policy):
+    """An OptoForce-like sensor (0.2 N, 3 mN m noise) with a per-episode offset (2 N, 0.03 N m: about the tip
+    0.25 N m, beyond m0): the tare takes the offset out of the touch test, the lateral force loop and M."""
+    noise = FTNoise(noise_std=(0.2,) * 3 + (0.003,) * 3, bias_std=(2.0,) * 3 + (0.03,) * 3)
+    env = _env(ft_noise=noise)
+    ep = rollout(env, policy, seed=4, options={"hole_offset": (-0.003, 0.002), "hole_tilt": (-10.0, 5.0)})
     assert ep.success, ep.info
     assert ep.info["completion_time"] < 20.0
 

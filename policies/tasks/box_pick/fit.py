@@ -23,11 +23,12 @@ Choices where seed 004 is silent or does not transfer:
   is one or two samples: skills shorter than ``min_skill_samples`` carry no motion and are dropped. Seed 004's tree
   has an MF4 (retreat) there; ours ends with GO3.
 * The run-time contact thresholds (seed 004: "a defined threshold") are learned per HE skill, on the unfiltered
-  125 Hz wrench the policy also reads, as half the smallest per-demo contact peak of the force and of the torque
+  125 Hz wrench of the recording, as half the smallest per-demo contact peak of the force and of the torque
   norm: a touch half as firm as the softest demonstrated one registers. A modality whose threshold is not above
   twice the largest norm of the skill's demonstrated free motion (its samples before the contact, every demo)
   does not separate touch from motion and is switched off (``inf``; a vertical touch on the palm barely twists
-  the sensor); the fit fails when neither separates.
+  the sensor); the fit fails when neither separates. The learned thresholds are a floor: each episode raises
+  them to its tared sensor's noise (:class:`policies.tasks.box_pick.policy.BoxPickPolicy`, "Sensing").
 * GMM sizes (eq. 5) are chosen by BIC among K = 1-4 (the model default tries up to 8): with only two demos, BIC
   lets extra components each take one demo's piece of a skill, and GMR then jumps between them (GO3's start, where
   the demos grasp 120 mm apart, jumped 30 mm in one sample); the DMP fitted to that swung 0.2 m off the demos. With

@@ -70,6 +70,7 @@ from force_envs.control.command import ImpedanceCommand, impedance_action
 from force_envs.control.cusum import Cusum, cusum_arl, cusum_threshold
 from policies.models.dmp import CartesianDMP
 from policies.models.serialization import nest, register, unnest
+from policies.models.tare import Tare
 from policies.protocol import Observation
 
 #: The smallest force noise (N) the CUSUM design assumes (an ideal sensor still shows inertial ripple).
@@ -195,8 +196,7 @@ class GluePolicy:
         self.goal = self.approach.demo_goal[:3].copy()
         self.target_force = 0.0
         self.normal = self.encoded_normal(1.0)
-        self._tare: list[np.ndarray] = []
-        self._bias = np.zeros(3)
+        self._tare = Tare.of(3)
         self._sigma = FORCE_NOISE_FLOOR
         self._filtered: np.ndarray | None = None
         self._integral = 0.0
@@ -214,12 +214,10 @@ class GluePolicy:
         """The tared force (3,) N; also updates the low-pass and, during the tare, the bias and noise."""
         f = np.asarray(obs["wrench_world"], dtype=float)[:3]
         if self.t < self.params.tare_time:
-            self._tare.append(f.copy())
-            samples = np.array(self._tare)
-            self._bias = samples.mean(axis=0)
-            if len(samples) > 2:
-                self._sigma = max(FORCE_NOISE_FLOOR, float(np.sqrt(samples.var(axis=0).mean())))
-        f = f - self._bias
+            self._tare = self._tare.add(f)
+            if self._tare.count > 2:
+                self._sigma = max(FORCE_NOISE_FLOOR, float(np.sqrt(np.mean(self._tare.std**2))))
+        f = self._tare.remove(f)
         self._filtered = f.copy() if self._filtered is None else self._filtered + self._alpha * (f - self._filtered)
         return f
 

@@ -59,6 +59,24 @@ Choices where the paper is silent or does not transfer (deliberate):
   to ``retry_lift`` above the nominal mouth and searches again, as the teacher's person hands back to the robot
   program.
 
+Sensing (docs/design.md, "Sensing and randomisation"; seed 000 sec. 4 reads an OptoForce sensor on a UR, and its
+eq. 8, "with inertia force ignored", presumes a zeroed one; it prints no tare):
+
+* Tare. Each search starts in ``TARE``: the peg is held still in free space (its start pose, or ``retry_lift``
+  above the nominal mouth after a retreat) for ``tare_time`` (0.3 s, its first ``tare_settle`` = 0.1 s left out:
+  the reset's and the retreat's transients), and the mean sensor-frame ``wrench`` over that window
+  (:class:`policies.models.tare.Tare`) is the offset subtracted from every later reading. The sensor frame is
+  tared because an offset turns with the peg, which phases 3-4 tilt by up to 20 deg; the search's base-frame force
+  is the tared force rotated by ``tcp_quat`` (the sensor and the TCP share the tool's axes). Untared, an
+  OptoForce-sized offset (2 N) reads as 0.25 N m about the tip, 2.5 times ``M0``, and as a lateral force the PI
+  loop would follow off the hole.
+* Contact limits from the tare's noise (:class:`ContactLimits`, :meth:`PegInHolePolicy.contact_limits`): the
+  robot program's touch threshold, spiral drop level and lateral threshold, and ``M0``, each kept ``noise_factor``
+  (4) standard deviations of the noise its test reads away from the quiet reading (raw F_z; F_z and the lateral
+  force behind the spiral's filter; ``M`` behind the torque filter, the force noise acting on the lever
+  ``sensor_to_tip``; :func:`policies.models.tare.noise_threshold`). Where the noise is smaller, as for an ideal or
+  an OptoForce sensor, the program's values stand.
+
 Units: m, s, N, N m, rad; base frame unless stated. The policy reads only :data:`POLICY_KEYS`.
 """
 
@@ -77,10 +95,11 @@ from demos.peg_teacher import RobotProgram, command_action, spiral_point
 from policies.models import quaternion
 from policies.models.gmr import GaussianMixtureModel, gmr_from_weights
 from policies.models.serialization import nest, register, unnest
+from policies.models.tare import Tare, lowpass_noise_gain, noise_threshold
 from policies.tasks.peg_in_hole.data import SENSOR_TO_TIP, tip_torque
 
 #: Observation keys the policy reads (never ``priv_*``).
-POLICY_KEYS = ("time", "tcp_pos", "tcp_quat", "wrench", "wrench_world", "hole_nominal_pos", "hole_nominal_size")
+POLICY_KEYS = ("time", "tcp_pos", "tcp_quat", "wrench", "hole_nominal_pos", "hole_nominal_size")
 #: Seed 000's control rate (Hz) and eq. 12's time step (s).
 CONTROL_HZ = 125.0
 DT = 1.0 / CONTROL_HZ
@@ -90,8 +109,9 @@ _M_IDX, _W_IDX = (0, 1), (2, 3)
 
 
 class Phase(IntEnum):
-    """Execution phases of seed 000 sec. 4.2.3 (phase 1 split into the approach and the settling press), and the
-    retreat above the nominal mouth after the peg left the hole."""
+    """Execution phases of seed 000 sec. 4.2.3 (phase 1 split into the approach and the settling press), the
+    retreat above the nominal mouth after the peg left the hole, and the tare before each search (the start and
+    the end of each retreat)."""
 
     APPROACH = 0
     PRESS = 1
@@ -99,6 +119,7 @@ class Phase(IntEnum):
     MACRO = 3
     MICRO = 4
     RETREAT = 5
+    TARE = 6
 
 
 def gamma(alpha: np.ndarray | float) -> np.ndarray | float:
@@ -127,7 +148,8 @@ def rotate_eq12(R: np.ndarray, omega: np.ndarray, dt: float = DT) -> np.ndarray:
 
 @dataclass(frozen=True)
 class InsertionParams:
-    """Phases 3-4 (seed 000 sec. 4.2.3). Torques N m, rates rad/s, gains m/N and m/(N s), stiffness N/m, N m/rad."""
+    """Phases 3-4 (seed 000 sec. 4.2.3) and the sensing around them. Torques N m, rates rad/s, gains m/N and
+    m/(N s), stiffness N/m, N m/rad, times s."""
 
     m0: float = 0.1  # phase 3 -> 4 threshold on |M|
     sigma_b: float = 0.1  # Sigma_B diagonal (B's covariance; phase 3 turns at macro_gain * sigma_b)
@@ -144,6 +166,22 @@ class InsertionParams:
     retry_lift: float = 0.010  # m above the nominal mouth, where the search starts again
     retreat_speed: float = 0.02  # m/s, of the retreat's target
     search_filter_time: float = 0.025  # s, first-order low-pass of the force the spiral's stop test reads
+    tare_time: float = 0.3  # s held still in free space while the sensor is tared, before each search
+    tare_settle: float = 0.1  # s at the start of the tare left out of it (the reset's or the retreat's transient)
+    noise_factor: float = 4.0  # standard deviations of the tared noise each contact threshold keeps above it
+
+
+@dataclass(frozen=True)
+class ContactLimits:
+    """One search's contact thresholds: the robot program's, or above the noise the tare measured (module
+    docstring). ``touch`` N on the raw base-frame F_z (approach); ``drop`` N, the filtered F_z below which the peg
+    dropped into the mouth; ``lateral`` N, the rise of the filtered lateral force that caught it; ``m0`` N m, the
+    phase 3 -> 4 bound on the filtered tip torque."""
+
+    touch: float
+    drop: float
+    lateral: float
+    m0: float
 
 
 @dataclass(frozen=True)
@@ -152,7 +190,9 @@ class PegState:
     program's orientation (the start's); ``t_phase`` when the phase began (s); ``s`` the spiral's arc length (m);
     ``lateral0`` the lateral force at the spiral's start (N); ``force`` (3,) the low-pass filtered base-frame force
     of phases 1-2 (N); ``anchor`` ``X_d`` (3,) where the hole was found; ``integral`` (2,) the lateral force integral
-    (N s); ``torque`` (2,) the low-pass filtered tip torque of phases 3-4 (N m)."""
+    (N s); ``torque`` (2,) the low-pass filtered tip torque of phases 3-4 (N m); ``tare`` the sensor's offset and
+    noise (sensor-frame ``wrench``) from the latest tare; ``limits`` the contact thresholds derived from it (None
+    before the first tare has ended)."""
 
     phase: Phase
     pos: np.ndarray
@@ -165,6 +205,8 @@ class PegState:
     anchor: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(3))
     integral: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(2))
     torque: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(2))
+    tare: Tare = dataclasses.field(default_factory=Tare)
+    limits: ContactLimits | None = None
 
 
 def omega_std(gmm: GaussianMixtureModel) -> np.ndarray:
@@ -240,8 +282,9 @@ class PegInHolePolicy:
         tcp_pos = np.asarray(observation["tcp_pos"], dtype=float)
         tcp_quat = np.asarray(observation["tcp_quat"], dtype=float)
         if state is None or bool(np.any(episode_start)):
-            state = PegState(Phase.APPROACH, tcp_pos.copy(), tcp_quat.copy(), tcp_quat.copy())
-        if state.phase in (Phase.APPROACH, Phase.PRESS, Phase.SPIRAL, Phase.RETREAT):
+            t = float(np.asarray(observation["time"]).reshape(-1)[0])
+            state = PegState(Phase.TARE, tcp_pos.copy(), tcp_quat.copy(), tcp_quat.copy(), t)
+        if state.phase in (Phase.TARE, Phase.APPROACH, Phase.PRESS, Phase.SPIRAL, Phase.RETREAT):
             return self._search(observation, state, tcp_pos)
         return self._insert(observation, state, tcp_pos, tcp_quat)
 
@@ -259,17 +302,21 @@ class PegInHolePolicy:
         """
         prog = self.program
         t = float(np.asarray(obs["time"]).reshape(-1)[0])
-        f_raw = np.asarray(obs["wrench_world"], dtype=float)[:3]
+        k_rot, k_stiff = prog.stiffness_rot, np.full(3, prog.stiffness_pos)
+        if st.phase == Phase.TARE:
+            return self._tare(obs, st, t)
+        R_tcp = quaternion.to_matrix(np.asarray(obs["tcp_quat"], dtype=float))
+        f_raw = R_tcp @ st.tare.remove(obs["wrench"])[:3]  # tared, base frame
         f = st.force + min(1.0, DT / self.params.search_filter_time) * (f_raw - st.force)
         st = dataclasses.replace(st, force=f)
         lateral = float(np.hypot(f[0], f[1]))
-        k_rot, k_stiff = prog.stiffness_rot, np.full(3, prog.stiffness_pos)
         if st.phase == Phase.RETREAT:
             return self._retreat(obs, st, tcp_pos)
+        limits = st.limits
         if st.phase == Phase.APPROACH:
             pos = st.pos + np.array([0.0, 0.0, -prog.approach_speed * DT])
             action = command_action(pos, st.quat, k_stiff, k_rot)
-            if f_raw[2] > prog.touch_threshold:
+            if f_raw[2] > limits.touch:
                 return action, dataclasses.replace(st, phase=Phase.PRESS, pos=tcp_pos.copy(), t_phase=t)
             return action, dataclasses.replace(st, pos=pos)
         press = np.array([0.0, 0.0, -prog.contact_force, 0.0, 0.0, 0.0])
@@ -284,11 +331,12 @@ class PegInHolePolicy:
             s = 0.0
         pos = np.r_[xy, st.pos[2]]
         action = command_action(pos, st.quat, k_force, k_rot, press)
-        dropped = f[2] < prog.drop_fraction * prog.contact_force
-        caught = lateral - st.lateral0 > prog.lateral_threshold
+        dropped = f[2] < limits.drop
+        caught = lateral - st.lateral0 > limits.lateral
         if dropped or caught:
             tcp_quat = np.asarray(obs["tcp_quat"], dtype=float).copy()
-            found = PegState(Phase.MACRO, tcp_pos.copy(), tcp_quat, st.home_quat, t, anchor=tcp_pos.copy())
+            anchor = tcp_pos.copy()
+            found = PegState(Phase.MACRO, anchor, tcp_quat, st.home_quat, t, anchor=anchor, tare=st.tare, limits=limits)
             return action, found
         return action, dataclasses.replace(st, pos=pos, s=s)
 
@@ -306,8 +354,41 @@ class PegInHolePolicy:
             pos[:2] += _clip_norm(goal[:2] - pos[:2], step)
         action = command_action(pos, st.home_quat, np.full(3, prog.stiffness_pos), prog.stiffness_rot)
         if np.allclose(pos, goal) and float(np.linalg.norm(tcp_pos - goal)) < 0.001:
-            return action, PegState(Phase.APPROACH, goal, st.home_quat, st.home_quat)
+            t = float(np.asarray(obs["time"]).reshape(-1)[0])
+            return action, PegState(Phase.TARE, goal, st.home_quat, st.home_quat, t)
         return action, dataclasses.replace(st, pos=pos)
+
+    # -- sensing -----------------------------------------------------------------------------------------------
+    def _tare(self, obs: Mapping[str, np.ndarray], st: PegState, t: float) -> tuple[np.ndarray, PegState]:
+        """Hold the pose in free space while the sensor is tared (module docstring); at the window's end derive the
+        search's :class:`ContactLimits` and start the approach."""
+        p, prog = self.params, self.program
+        tare = st.tare.add(obs["wrench"]) if t - st.t_phase >= p.tare_settle - 1e-9 else st.tare
+        action = command_action(st.pos, st.quat, np.full(3, prog.stiffness_pos), prog.stiffness_rot)
+        if t - st.t_phase < p.tare_time - 1e-9:
+            return action, dataclasses.replace(st, tare=tare)
+        R = quaternion.to_matrix(np.asarray(obs["tcp_quat"], dtype=float))
+        limits = self.contact_limits(tare, R)
+        return action, dataclasses.replace(st, phase=Phase.APPROACH, t_phase=t, tare=tare, limits=limits)
+
+    def contact_limits(self, tare: Tare, R: np.ndarray) -> ContactLimits:
+        """The search's contact thresholds from a tare taken with the tool at orientation ``R`` (3, 3; sensor to
+        base): each of the robot program's (and ``m0``) or ``k`` standard deviations of the noise the test sees,
+        whichever is further from the quiet reading (module docstring)."""
+        p, prog, n, k = self.params, self.program, tare.count, self.params.noise_factor
+        sf, sm = tare.std[:3], tare.std[3:]  # force (N) and torque (N m) noise, sensor frame
+        var = np.square(R) @ np.square(sf)  # base-frame force noise variances
+        search = lowpass_noise_gain(min(1.0, DT / p.search_filter_time))
+        z, across = float(np.sqrt(var[2])), float(np.sqrt(var[0] + var[1]))
+        # M = t + (-L e_z) x F: Mx = tx + L Fy, My = ty - L Fx (tool frame)
+        m = float(np.sqrt(sm[0] ** 2 + sm[1] ** 2 + self.sensor_to_tip**2 * (sf[0] ** 2 + sf[1] ** 2)))
+        torque = lowpass_noise_gain(min(1.0, DT / p.torque_filter_time))
+        return ContactLimits(
+            touch=max(prog.touch_threshold, noise_threshold(z, n, k)),
+            drop=min(prog.drop_fraction * prog.contact_force, prog.contact_force - noise_threshold(z * search, n, k)),
+            lateral=max(prog.lateral_threshold, noise_threshold(across * search, n, k)),
+            m0=max(p.m0, noise_threshold(m * torque, n, k)),
+        )
 
     # -- phases 3-4: orientation adjustment under force control -------------------------------------------------
     def completion_rate(self, obs: Mapping[str, np.ndarray], tcp_pos: np.ndarray, R: np.ndarray) -> float:
@@ -347,11 +428,13 @@ class PegInHolePolicy:
         across = moved - (moved @ axis) * axis  # inserting moves the tip along the peg; sliding on the face, across
         slid = float(np.sqrt(across @ across)) > p.retry_slide * diameter
         if above or below or slid:  # search again from above the mouth
-            return self._retreat(obs, PegState(Phase.RETREAT, tcp_pos.copy(), st.home_quat, st.home_quat), tcp_pos)
-        wrench = np.asarray(obs["wrench"], dtype=float)
+            home = st.home_quat
+            retreat = PegState(Phase.RETREAT, tcp_pos.copy(), home, home, tare=st.tare, limits=st.limits)
+            return self._retreat(obs, retreat, tcp_pos)
+        wrench = st.tare.remove(obs["wrench"])
         M = st.torque + min(1.0, DT / p.torque_filter_time) * (tip_torque(wrench, self.sensor_to_tip)[:2] - st.torque)
         phase = st.phase
-        if phase == Phase.MACRO and float(np.hypot(M[0], M[1])) < p.m0:
+        if phase == Phase.MACRO and float(np.hypot(M[0], M[1])) < st.limits.m0:
             phase = Phase.MICRO
         R_tcp = quaternion.to_matrix(tcp_quat)
         omega = R_tcp @ np.r_[self.angular_velocity(phase, M, self.completion_rate(obs, tcp_pos, R_tcp)), 0.0]

@@ -1,0 +1,117 @@
+"""Taring a force/torque sensor in free space, and contact thresholds and filters from the noise seen meanwhile.
+
+A robot program zeroes its wrist sensor in free space before a force task: it holds still for a moment, takes the
+mean of the readings as the sensor's offset and subtracts it from every later reading (docs/design.md, "Sensing and
+randomisation"; a UR program's ``zero_ftsensor``, a JR3 receiver's offset reset). The spread of the same readings is
+the noise that every later contact test has to clear. :class:`Tare` accumulates the window (Welford's running mean
+and variance, so a policy keeps it in its recurrent state without storing samples); the functions below turn its
+noise into the threshold a test may use and into the first-order low-pass that brings the noise under a threshold.
+
+Noise model behind the functions: the tared reading's noise per channel is white with the tare window's standard
+deviation ``sigma_i``, independent between channels, plus the error of the tare's mean (variance ``sigma_i^2 / N``
+for ``N`` samples). A test on the Euclidean norm of several channels (seed 004 sec. III.B.b compares the norms of
+force and torque with its thresholds) sees the noise's RMS norm ``sqrt(sum_i sigma_i^2)`` (:func:`norm_std`); a
+threshold ``k`` times that (:func:`noise_threshold`, ``k = 4``: beyond one channel's 4 sigma, ``P < 1e-4`` a sample)
+is not crossed by noise alone. A first-order low-pass ``y_k = y_{k-1} + a (x_k - y_{k-1})`` scales white noise's
+standard deviation by ``sqrt(a / (2 - a))`` (:func:`lowpass_noise_gain`, its stationary variance).
+
+Units: the samples' own (N for force channels, N m for torque channels).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class Tare:
+    """Offset and noise of a sensor's samples taken in free space (Welford's running mean and variance).
+
+    Immutable: :meth:`add` returns the tare with one more sample, so a tare can live in a policy's frozen recurrent
+    state. Start one with ``Tare()`` (six channels: force N, torque N m) or :meth:`of` ``(channels)``.
+
+    Attributes:
+        count: samples taken.
+        mean: (C,) their mean per channel: the offset :meth:`remove` subtracts.
+        m2: (C,) their sum of squared deviations from ``mean`` per channel.
+    """
+
+    count: int = 0
+    mean: np.ndarray = field(default_factory=lambda: np.zeros(6))
+    m2: np.ndarray = field(default_factory=lambda: np.zeros(6))
+
+    @classmethod
+    def of(cls, channels: int) -> Tare:
+        """An empty tare of ``channels`` channels."""
+        return cls(0, np.zeros(channels), np.zeros(channels))
+
+    def add(self, sample: np.ndarray) -> Tare:
+        """This tare with ``sample`` (C,) added (Welford's update)."""
+        x = np.asarray(sample, dtype=float)
+        if x.shape != self.mean.shape or not np.isfinite(x).all():
+            raise ValueError(f"a tare sample must be {self.mean.shape} finite values, got {x!r}")
+        count = self.count + 1
+        delta = x - self.mean
+        mean = self.mean + delta / count
+        return Tare(count, mean, self.m2 + delta * (x - mean))
+
+    @property
+    def offset(self) -> np.ndarray:
+        """(C,) the sensor's offset: the mean reading in free space (zeros before any sample)."""
+        return self.mean.copy()
+
+    @property
+    def std(self) -> np.ndarray:
+        """(C,) the sample standard deviation per channel (``ddof = 1``; zeros below two samples)."""
+        if self.count < 2:
+            return np.zeros_like(self.mean)
+        return np.sqrt(self.m2 / (self.count - 1))
+
+    def remove(self, sample: np.ndarray) -> np.ndarray:
+        """The tared reading: ``sample`` (C,) minus :attr:`offset`."""
+        return np.asarray(sample, dtype=float) - self.mean
+
+
+def norm_std(std: np.ndarray) -> float:
+    """RMS norm ``sqrt(sum_i std_i^2)`` of independent zero-mean noise with per-channel std ``std`` (C,)."""
+    s = np.asarray(std, dtype=float)
+    return float(np.sqrt(s @ s))
+
+
+def noise_threshold(std: float, count: int, factor: float = 4.0) -> float:
+    """The smallest threshold a tared reading's noise does not cross: ``factor * std * sqrt(1 + 1 / count)``.
+
+    Args:
+        std: the noise's std (one channel) or RMS norm (:func:`norm_std`) measured during the tare.
+        count: the tare's samples (its mean's error adds ``std^2 / count`` to the variance); 0 gives ``factor * std``.
+        factor: ``k``, standard deviations of margin (module docstring).
+    """
+    return factor * std * math.sqrt(1.0 + 1.0 / count) if count > 0 else factor * std
+
+
+def lowpass_alpha(cutoff_hz: float, dt: float) -> float:
+    """Smoothing factor ``a = 1 - exp(-2 pi f_c dt)`` of a first-order low-pass with cut-off ``cutoff_hz`` (Hz)
+    sampled every ``dt`` (s)."""
+    return 1.0 - math.exp(-2.0 * math.pi * cutoff_hz * dt)
+
+
+def lowpass_noise_gain(alpha: float) -> float:
+    """Ratio of output to input std of a first-order low-pass with smoothing factor ``alpha`` in (0, 1] on white
+    noise: ``sqrt(alpha / (2 - alpha))`` (1 for ``alpha = 1``, no filter)."""
+    return math.sqrt(alpha / (2.0 - alpha))
+
+
+def smoothing_for(threshold: float, noise: float, alpha_min: float) -> float:
+    """The weakest first-order smoothing ``alpha`` in ``[alpha_min, 1]`` that brings ``noise`` under ``threshold``.
+
+    ``noise * lowpass_noise_gain(alpha) = threshold`` gives ``alpha = 2 r^2 / (1 + r^2)`` with ``r = threshold /
+    noise``; 1 (no filter) where the noise is already under the threshold, ``alpha_min`` (the strongest filter the
+    caller allows) where even that is not enough.
+    """
+    if noise <= threshold:
+        return 1.0
+    r2 = (threshold / noise) ** 2
+    return max(alpha_min, 2.0 * r2 / (1.0 + r2))
