@@ -10,6 +10,11 @@ result-file contract (README, "Result files")::
 
 ``"paper"`` holds only what the paper prints. Metric keys are snake_case with the unit as suffix (``_s``, ``_m``,
 ``_mm``, ``_deg``, ``_n``, ``_j``); rates and fractions lie in [0, 1] and end in ``_rate`` / ``_fraction``.
+
+Every experiment also runs under a sensing condition (``force-envs reproduce E --ft-noise paper``, docs/design.md
+"Sensing and randomisation"): :attr:`Context.env_kwargs`, extra ``gym.make`` keywords that reach every env the
+experiment builds (recordings, policy and teacher evaluations, its own envs) through :meth:`Context.variant` and
+:meth:`Context.dataset`, and appear in every row's ``variant``. Without one the run is the paper's protocol.
 """
 
 from __future__ import annotations
@@ -40,6 +45,12 @@ class Context:
         seed: base seed of recordings and evaluations.
         quiet: no progress bars.
         plots: paths of the figures written (experiments append to it).
+        env_kwargs: the sensing condition the whole run is under: extra ``gym.make`` keywords of every env the
+            experiment builds, the teachers' recordings included (e.g. ``{"ft_noise": "paper"}``,
+            ``{"ft_noise": "paper", "randomize_dynamics": True}``, ``{"ft_noise": "paper", "ft_noise_scale":
+            2.0}``; empty, the default: the env's defaults, an ideal sensor and nominal dynamics). Experiments
+            never read it directly: they pass every env's keywords through :meth:`variant` and record through
+            :meth:`dataset`, and each row's ``variant`` comes from :meth:`variant` too, so it names the condition.
     """
 
     quick: bool
@@ -49,13 +60,25 @@ class Context:
     seed: int = 0
     quiet: bool = False
     plots: list[str] = field(default_factory=list)
+    env_kwargs: Mapping[str, Any] = field(default_factory=dict)
+
+    def variant(self, task_variant: Mapping[str, Any] | None = None, **keywords: Any) -> dict[str, Any]:
+        """The ``gym.make`` keywords of one env (or one row's ``variant``) under the run's condition:
+        ``{**env_kwargs, **task_variant, **keywords}``. The experiment's own keywords win: a row that sets its own
+        sensor (Glue's ``pcb_noisy``) keeps it, and the condition's ``ft_noise_scale`` then scales that one. With
+        no condition it is the experiment's keywords alone (a new dict)."""
+        return {**dict(self.env_kwargs), **dict(task_variant or {}), **keywords}
 
     def dataset(
         self, task: str, episodes: int, env_kwargs: Mapping[str, Any] | None = None, **options: Any
     ) -> Any:
-        """The ``MinariDataset`` of ``task``'s teacher with these settings: loaded from :attr:`data_root` when an
-        identical recording is cached there, else recorded now (into its own folder, named by the settings)."""
-        return cached_dataset(self.data_root, task, self.robot, episodes, self.seed, env_kwargs, self.quiet, **options)
+        """The ``MinariDataset`` of ``task``'s teacher with these settings, recorded under the run's condition
+        (``env_kwargs`` merged by :meth:`variant`, so each condition's recording is cached apart): loaded from
+        :attr:`data_root` when an identical recording is cached there, else recorded now (into its own folder,
+        named by the settings)."""
+        return cached_dataset(
+            self.data_root, task, self.robot, episodes, self.seed, self.variant(env_kwargs), self.quiet, **options
+        )
 
     def plot(self, name: str) -> Path | None:
         """Where to write the figure ``name`` (``None`` when plots are off); the path is listed in the result."""
@@ -99,7 +122,11 @@ class Row:
 @dataclass(frozen=True)
 class Experiment:
     """A paper table or figure: ``name`` (the CLI argument), its ``task`` key, ``seed_paper`` (``"000"``...),
-    ``source`` (the section, table or figure it reproduces), a one-line ``description`` and ``run``."""
+    ``source`` (the section, table or figure it reproduces), a one-line ``description`` and ``run``.
+
+    ``table``: the experiment's own printed table of its rows (``None``: :func:`format_table`'s ours-beside-paper
+    one). ``takes_condition``: whether ``run`` honours :attr:`Context.env_kwargs`; ``False`` for an experiment that
+    sets the conditions itself (``robustness``), which ``force-envs reproduce`` then refuses a condition for."""
 
     name: str
     task: str
@@ -107,6 +134,8 @@ class Experiment:
     source: str
     description: str
     run: Callable[[Context], list[Row]]
+    table: Callable[[Sequence[Row]], str] | None = None
+    takes_condition: bool = True
 
 
 def result(experiment: Experiment, rows: Sequence[Row], context: Context, wall_s: float) -> dict[str, Any]:
@@ -135,7 +164,10 @@ def _fmt(value: Any) -> str:
 
 
 def format_table(experiment: Experiment, rows: Sequence[Row]) -> str:
-    """Ours beside the paper's number for every row and metric (``-`` where the paper prints none)."""
+    """Ours beside the paper's number for every row and metric (``-`` where the paper prints none), or the
+    experiment's own :attr:`Experiment.table`."""
+    if experiment.table is not None:
+        return f"{experiment.name}: {experiment.description} ({experiment.source})\n" + experiment.table(rows)
     metrics = list(dict.fromkeys(m for r in rows for m in [*r.ours, *r.paper]))
     names = _row_names(rows)
     width = max([len(n) for n in names] + [5])
@@ -183,7 +215,8 @@ def cached_dataset(
 ) -> Any:
     """Load ``task``'s teacher dataset for these settings from ``data_root``, recording it first if it is not there.
 
-    Each distinct (task, robot, episodes, seed, variant, teacher options) recording lives in its own folder under
+    Each distinct (task, robot, episodes, seed, variant (a sensing condition's keywords included), teacher
+    options) recording lives in its own folder under
     ``data_root``, so a cached dataset is never mixed up with another setting's; the folder name also hashes the
     code and physics versions that recorded it (:func:`demos.provenance.recording_key`), so a dataset recorded by
     an older teacher or another MuJoCo is never reused.

@@ -1,12 +1,19 @@
-"""Every (task, policy, seed) cell of a sweep, on local worker processes or as Ray tasks.
+"""Every (task, policy, condition, seed) cell of a sweep, on local worker processes or as Ray tasks.
 
 A sweep runs in three stages, each a batch of independent jobs handed to one :class:`Backend`:
 
-1. record: each task's teacher dataset (cached under ``data_root`` by :func:`policies.experiments.cached_dataset`);
-2. fit: each (task, policy) once, saved to ``work_dir`` (the fit is seeded, so the file is the same on every backend);
-3. evaluate: each (task, policy, seed) cell, ``episodes`` episodes from env seed ``seed * 1000`` on; where a policy
-   fixes its evaluation episodes by reset options (Polish's held-out paths), cell ``seed`` takes episodes
+1. record: each task's teacher dataset per sensing condition (cached under ``data_root`` by
+   :func:`policies.experiments.cached_dataset`);
+2. fit: each (task, policy, condition) once, saved to ``work_dir`` (the fit is seeded, so the file is the same on
+   every backend);
+3. evaluate: each (task, policy, condition, seed) cell, ``episodes`` episodes from env seed ``seed * 1000`` on; where
+   a policy fixes its evaluation episodes by reset options (Polish's held-out paths), cell ``seed`` takes episodes
    ``seed * episodes`` onwards, so seeds differ there too.
+
+A condition is a name of :data:`policies.robustness.CONDITIONS` (``ideal``, ``paper_sensor``,
+``paper_sensor_randomised``, ``double_noise``): its ``gym.make`` keywords reach every env of its cells, the
+teacher's recording included (a demonstration recorded with a noisy sensor is what the papers had); a seed's
+episodes have the same env seeds in every condition.
 
 Every job is a pure function of its arguments (seeded recording, fit and episodes; one BLAS thread per worker), so
 the local and the Ray backend give identical cells. ``LocalBackend(workers)`` uses a
@@ -118,9 +125,10 @@ class RayBackend:
 
 @dataclass(frozen=True)
 class Sweep:
-    """What to run: ``tasks`` x their ``policies`` (names; ``None`` = all registered) x ``seeds`` (0..seeds-1),
-    ``episodes`` per cell, on ``robot``; datasets of ``demos`` demonstrations (``None``: the policy's quick size
-    when ``quick`` else the paper's number) cached under ``data_root``; fitted policies saved under ``work_dir``."""
+    """What to run: ``tasks`` x their ``policies`` (names; ``None`` = all registered) x ``conditions`` (names of
+    :data:`policies.robustness.CONDITIONS`) x ``seeds`` (0..seeds-1), ``episodes`` per cell, on ``robot``; datasets
+    of ``demos`` demonstrations (``None``: the policy's quick size when ``quick`` else the paper's number) cached
+    under ``data_root``; fitted policies saved under ``work_dir``."""
 
     tasks: tuple[str, ...]
     policies: tuple[str, ...] | None
@@ -130,44 +138,59 @@ class Sweep:
     data_root: Path
     work_dir: Path
     quick: bool = False
+    conditions: tuple[str, ...] = ("ideal",)
 
 
-def _record(data_root: str, task: str, robot: str, episodes: int, options: tuple) -> str:
+def _record(data_root: str, task: str, robot: str, episodes: int, options: tuple, condition: str) -> str:
     from policies.experiments import cached_dataset
+    from policies.robustness import condition as keywords
 
-    cached_dataset(Path(data_root), task, robot, episodes, 0, None, True, **dict(options))
+    cached_dataset(Path(data_root), task, robot, episodes, 0, keywords(condition), True, **dict(options))
     return task
 
 
-def _fit(data_root: str, work_dir: str, task: str, name: str, robot: str, episodes: int, options: tuple) -> str:
+def _fit(
+    data_root: str, work_dir: str, task: str, name: str, robot: str, episodes: int, options: tuple, condition: str
+) -> str:
     import policies
     from policies.experiments import cached_dataset
+    from policies.robustness import condition as keywords
     from policies.tasks.registry import get_policy
 
     spec = get_policy(task, name)
-    datasets = {d: cached_dataset(Path(data_root), d, robot, episodes, 0, None, True, **dict(options))
+    datasets = {d: cached_dataset(Path(data_root), d, robot, episodes, 0, keywords(condition), True, **dict(options))
                 for d in spec.datasets}
-    path = Path(work_dir) / f"{task}_{name}.npz"
+    path = Path(work_dir) / f"{task}_{name}_{condition}.npz"
     return str(policies.save(spec.fit_from(datasets, seed=0), path, label=spec.key))
 
 
-def _evaluate(policy_file: str, task: str, name: str, seed: int, episodes: int, robot: str) -> dict[str, Any]:
+def _evaluate(
+    policy_file: str, task: str, name: str, condition: str, seed: int, episodes: int, robot: str
+) -> dict[str, Any]:
     import policies
     from policies.evaluation import evaluate_policy
+    from policies.robustness import condition as keywords
     from policies.tasks.registry import get_policy
 
     spec = get_policy(task, name)
-    ev, _ = evaluate_policy(spec, policies.load(policy_file), episodes, seed * 1000, robot, quiet=True,
-                            first_episode=seed * episodes)
-    return {"task": task, "policy": name, "seed": seed, "episodes": episodes, "success_rate": ev.success_rate,
-            "metrics": ev.metrics}
+    ev, _ = evaluate_policy(spec, policies.load(policy_file), episodes, seed * 1000, robot, keywords(condition),
+                            quiet=True, first_episode=seed * episodes)
+    return {"task": task, "policy": name, "condition": condition, "seed": seed, "episodes": episodes,
+            "success_rate": ev.success_rate, "metrics": ev.metrics}
 
 
 def run_sweep(sweep: Sweep, backend: Backend, quiet: bool = False) -> list[dict[str, Any]]:
-    """Record, fit and evaluate every cell of ``sweep`` on ``backend``; the cells in (task, policy, seed) order."""
+    """Record, fit and evaluate every cell of ``sweep`` on ``backend``; the cells in (task, policy, condition, seed)
+    order."""
     from demos.teachers import TEACHERS
+    from policies.robustness import condition as keywords
     from policies.tasks.registry import policies_of
 
+    if not sweep.conditions:
+        raise ValueError("a sweep needs at least one sensing condition")
+    for condition in sweep.conditions:
+        keywords(condition)  # ValueError naming the known ones
+    conditions = tuple(dict.fromkeys(sweep.conditions))
     pairs = []
     for task in sweep.tasks:
         specs = policies_of(task)
@@ -185,29 +208,31 @@ def run_sweep(sweep: Sweep, backend: Backend, quiet: bool = False) -> list[dict[
     data, work = str(sweep.data_root), str(sweep.work_dir)
     sweep.work_dir.mkdir(parents=True, exist_ok=True)
     datasets = sorted({(d, *sizes[(t, d)]) for t, d in sizes})
-    backend.map(_record, [(data, d, sweep.robot, n, o) for d, n, o in datasets], "record", quiet)
+    backend.map(_record, [(data, d, sweep.robot, n, o, c) for d, n, o in datasets for c in conditions], "record",
+                quiet)
+    fits = [(s, c) for s in pairs for c in conditions]
     files = backend.map(
-        _fit, [(data, work, s.task, s.name, sweep.robot, *sizes[(s.task, s.datasets[0])]) for s in pairs], "fit",
+        _fit, [(data, work, s.task, s.name, sweep.robot, *sizes[(s.task, s.datasets[0])], c) for s, c in fits], "fit",
         quiet,
     )
-    cells = [(f, s.task, s.name, seed, sweep.episodes, sweep.robot) for f, s in zip(files, pairs, strict=True)
+    cells = [(f, s.task, s.name, c, seed, sweep.episodes, sweep.robot) for f, (s, c) in zip(files, fits, strict=True)
              for seed in range(sweep.seeds)]
     return backend.map(_evaluate, cells, "evaluate", quiet)
 
 
 def markdown_table(cells: Sequence[dict[str, Any]]) -> str:
-    """One row per cell: task, policy, seed, episodes, success rate and the task's main metrics (its card's
-    ``metrics``, under their result keys; ``-`` where a cell's task has not that one). Every other metric stays in
-    the cell's ``metrics`` (the JSON)."""
+    """One row per cell: task, policy, condition, seed, episodes, success rate and the task's main metrics (its
+    card's ``metrics``, under their result keys; ``-`` where a cell's task has not that one). Every other metric
+    stays in the cell's ``metrics`` (the JSON)."""
     from policies.tasks.registry import card
 
     keys = list(dict.fromkeys(k for c in cells for k in card(c["task"]).metrics))
-    head = "| task | policy | seed | episodes | success_rate | " + " | ".join(keys) + " |"
-    rule = "|" + "---|" * (5 + len(keys))
+    head = "| task | policy | condition | seed | episodes | success_rate | " + " | ".join(keys) + " |"
+    rule = "|" + "---|" * (6 + len(keys))
     rows = []
     for c in cells:
         main = card(c["task"]).main_metrics(c["metrics"])
         values = [f"{main[k]:.4g}" if k in main else "-" for k in keys]
-        rows.append(f"| {c['task']} | {c['policy']} | {c['seed']} | {c['episodes']} | {c['success_rate']:.3f} | "
-                    + " | ".join(values) + " |")
+        rows.append(f"| {c['task']} | {c['policy']} | {c.get('condition', 'ideal')} | {c['seed']} | {c['episodes']} | "
+                    f"{c['success_rate']:.3f} | " + " | ".join(values) + " |")
     return "\n".join([head, rule, *rows]) + "\n"

@@ -36,7 +36,7 @@ def _run(tmp_path, data, *backend: str) -> dict:
             *backend,
         ]
     )
-    assert out.with_suffix(".md").read_text().startswith("| task | policy | seed |")
+    assert out.with_suffix(".md").read_text().startswith("| task | policy | condition | seed |")
     return json.loads(out.read_text())
 
 

@@ -1,11 +1,16 @@
-"""Run every (task, policy, seed) cell: record (cached), fit each policy once, evaluate each seed.
+"""Run every (task, policy, condition, seed) cell: record (cached), fit each policy once per condition, evaluate each
+seed.
 
     force-envs matrix --tasks polish --seeds 3 --episodes 2 --workers 2 --json results/matrix.json
     force-envs matrix --tasks polish --policies lfd constant_force --seeds 2 --ray              # local Ray
     force-envs matrix --tasks polish --seeds 10 --ray ray://head:10001                          # a cluster
+    force-envs matrix --tasks button --conditions ideal paper_sensor double_noise               # sensing axis
 
 Writes the README's ``matrix`` JSON contract with ``--json`` and the same cells as a markdown table beside it
 (``.md``). Local workers and Ray give identical cells for the same arguments (every job is seeded).
+``--conditions`` (default ``ideal``) are the sensing conditions of ``force-envs reproduce robustness``
+(:data:`policies.robustness.CONDITIONS`): each one's ``gym.make`` keywords reach every env of its cells, the
+teacher's recording included.
 """
 
 from __future__ import annotations
@@ -17,6 +22,7 @@ from typing import Any
 from force_envs.atomic_file import write_json, write_text
 from force_envs.cli.common import policy_task
 from policies.matrix import LocalBackend, RayBackend, Sweep, markdown_table, run_sweep
+from policies.robustness import CONDITIONS
 
 
 def parser() -> argparse.ArgumentParser:
@@ -24,6 +30,8 @@ def parser() -> argparse.ArgumentParser:
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--tasks", nargs="+", type=policy_task, required=True, help="tasks with registered policies")
     p.add_argument("--policies", nargs="+", default=None, help="policy names (default: every registered one)")
+    p.add_argument("--conditions", nargs="+", choices=list(CONDITIONS), default=["ideal"], metavar="NAME",
+                   help=f"sensing conditions, an axis of the sweep: {', '.join(CONDITIONS)} (default: ideal)")
     p.add_argument("--seeds", type=int, default=3, help="evaluation seeds per (task, policy): 0 .. N-1")
     p.add_argument("--episodes", type=int, default=2, help="episodes per cell (env seeds seed*1000 + i)")
     p.add_argument("--robot", choices=("jaco", "floating"), default="jaco", help="robot of recordings and runs")
@@ -43,7 +51,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     if args.seeds < 1 or args.episodes < 1:
         raise SystemExit("--seeds and --episodes must be >= 1")
     sweep = Sweep(tuple(args.tasks), None if args.policies is None else tuple(args.policies), args.seeds,
-                  args.episodes, args.robot, Path(args.data), Path(args.work), args.quick)
+                  args.episodes, args.robot, Path(args.data), Path(args.work), args.quick, tuple(args.conditions))
     backend = LocalBackend(args.workers) if args.ray is None else RayBackend(args.ray or None)
     try:
         cells = run_sweep(sweep, backend, args.quiet)

@@ -161,6 +161,8 @@ class TaskCard:
             leaves a run out of the report's aggregate).
         rl: the RL settings, ``None`` where the task is not set up for RL.
         bench: the bench settings.
+        main_policies: the names of the policies the cross-task ``robustness`` experiment runs (its paper's main
+            ones; a baseline or an ablation is left out); default: the first registered policy.
     """
 
     key: str
@@ -170,6 +172,7 @@ class TaskCard:
     metrics: Mapping[str, str] = field(default_factory=dict)
     rl: RLSettings | None = None
     bench: BenchSettings = BenchSettings()
+    main_policies: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         if self.key not in TEACHERS:
@@ -180,6 +183,12 @@ class TaskCard:
         strays = [p.key for p in self.policies if p.task != self.key]
         if strays:
             raise ValueError(f"TaskCard {self.key}: policies of another task {strays}")
+        if not self.main_policies:
+            object.__setattr__(self, "main_policies", (names[0],))
+        unknown = [n for n in self.main_policies if n not in names]
+        if unknown or len(set(self.main_policies)) != len(self.main_policies):
+            raise ValueError(f"TaskCard {self.key}: main_policies {list(self.main_policies)} must be distinct names "
+                             f"of its policies {names}")
         if self.rl is not None and self.rl.base not in names:
             raise ValueError(f"TaskCard {self.key}: RL base {self.rl.base!r} is not one of its policies {names}")
         if self.bench.workload is not None and not self.bench.workload_rates:

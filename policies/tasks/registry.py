@@ -74,11 +74,13 @@ def all_policies() -> list[PolicySpec]:
 
 
 def experiments() -> dict[str, Experiment]:
-    """Every registered paper experiment, by name."""
+    """Every registered experiment, by name: each card's paper experiments, then the cross-task ones, which read
+    every card and so belong to none (:data:`policies.robustness.EXPERIMENTS`: ``robustness``)."""
+    from policies.robustness import EXPERIMENTS as CROSS_TASK
+
     out: dict[str, Experiment] = {}
-    for c in cards().values():
-        for exp in c.experiments:
-            if exp.name in out:
-                raise ValueError(f"experiment {exp.name!r} is registered twice")
-            out[exp.name] = exp
+    for exp in (*(e for c in cards().values() for e in c.experiments), *CROSS_TASK):
+        if exp.name in out:
+            raise ValueError(f"experiment {exp.name!r} is registered twice")
+        out[exp.name] = exp
     return out

@@ -78,10 +78,12 @@ def table_row(
     spec: PolicySpec, policy: HSMMSkillPolicy, reference: DemoReference, episodes: int, context: Context, seed: int
 ) -> tuple[dict[str, float], PolicyTrace]:
     """``{rmse_pos_m, rmse_rot_deg, rmse_force_n, success_rate}`` of ``episodes`` seeded reproductions (env seeds
-    ``seed + i``) measured against ``reference``, and the trace of every episode."""
+    ``seed + i``, under the run's condition) measured against ``reference``, and the trace of every episode."""
     traced = PolicyTrace(policy)
     evaluated = dataclasses.replace(spec, reset_options=lambda i: {"reference": reference})
-    ev, _ = evaluate_policy(evaluated, traced, episodes, seed=seed, robot=context.robot, quiet=context.quiet)
+    ev, _ = evaluate_policy(
+        evaluated, traced, episodes, seed=seed, robot=context.robot, env_kwargs=context.variant(), quiet=context.quiet
+    )
     ours = {key: float(ev.metrics[source]) for key, source in TABLE_METRICS.items()}
     ours["success_rate"] = ev.success_rate
     return ours, traced

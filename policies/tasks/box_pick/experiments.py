@@ -102,12 +102,12 @@ def evaluate_arrangement(
     seed: int,
     variant: Mapping[str, Any] | None = None,
 ) -> tuple[Row, list[Episode], list[Execution]]:
-    """One row: ``episodes`` seeded episodes (seeds ``seed + i``) of ``arrangement`` under ``variant``; also the
-    episodes (their traces from :func:`_step_record`) and the policy's final states."""
+    """One row: ``episodes`` seeded episodes (seeds ``seed + i``) of ``arrangement`` under ``variant`` and the
+    run's condition; also the episodes (their traces from :func:`_step_record`) and the policy's final states."""
     from policies.tasks.registry import get_policy
 
     tracked = TrackedPolicy(policy)
-    kwargs = {"arrangement": arrangement, **dict(variant or {})}
+    kwargs = ctx.variant(arrangement=arrangement, **dict(variant or {}))
     ev, done = evaluate_policy(
         get_policy(TASK, "skill_tree"), tracked, episodes, seed, ctx.robot, kwargs, _step_record, quiet=True
     )

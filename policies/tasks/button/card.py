@@ -46,4 +46,5 @@ CARD = TaskCard(
     experiments=(TABLE_2,),
     metrics=TABLE_METRICS,
     rl=RLSettings("condition_3", demo_reference),
+    main_policies=("condition_3", "condition_4a", "condition_4b"),
 )

@@ -161,7 +161,7 @@ def run(context: Context) -> list[Row]:
         seqs = sequences if c.with_force else forceless
         policy = hsmm_fit.skill_policy(models[c.with_force], seqs, reference_quat, c.select_stiffness, POS_STD)
         ours, trace = table_row(spec, policy, reference, episodes, context, context.seed + EVAL_SEED_OFFSET)
-        rows.append(Row(c.name, variant(spec), episodes, ours, dict(c.paper), spring_evidence(trace)))
+        rows.append(Row(c.name, context.variant(variant(spec)), episodes, ours, dict(c.paper), spring_evidence(trace)))
         traces.append((c.name, trace.arrays(0)))
     if not context.quick:
         scores = {N_STATES: hsmm_fit.bic(models[True], sequences)}

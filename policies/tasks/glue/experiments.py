@@ -135,14 +135,19 @@ def episode_metrics(trace: Sequence[_Step], info: dict, dt: float, process_force
 
 def execute(
     policy: GluePolicy,
-    robot: str,
+    context: Context,
     env_kwargs: dict[str, Any],
     seeds: Sequence[int],
     offsets: Sequence[np.ndarray],
 ) -> list[dict[str, float]]:
-    """Run ``policy`` once per (seed, workpiece offset) on Glue-v0 at its rate; per-episode metrics."""
+    """Run ``policy`` once per (seed, workpiece offset) on Glue-v0 at its rate, with the row's ``env_kwargs`` under
+    the run's condition (``context``, also the robot); per-episode metrics."""
     env = gym.make(
-        "force_envs/Glue-v0", robot=robot, control=policy.control, control_hz=policy.control_hz, **env_kwargs
+        "force_envs/Glue-v0",
+        robot=context.robot,
+        control=policy.control,
+        control_hz=policy.control_hz,
+        **context.variant(env_kwargs),
     )
     process_force = policy.params.process_force
     rows = []
@@ -206,9 +211,10 @@ def run_execution(context: Context) -> list[Row]:
         if workpiece == "pcb":
             variants.append(("pcb_moved", False, moved_offsets(home, episodes)))
         for label, noisy, offsets in variants:
-            variant = {"workpiece": workpiece, **EVALUATION_KWARGS, **({"ft_noise": "UR_LIKE_NOISE"} if noisy else {})}
-            kwargs = {**variant, **({"ft_noise": UR_LIKE_NOISE} if noisy else {})}
-            per_episode = execute(policy, context.robot, kwargs, seeds, offsets)
+            own = {"workpiece": workpiece, **EVALUATION_KWARGS}
+            variant = context.variant(own, **({"ft_noise": "UR_LIKE_NOISE"} if noisy else {}))
+            kwargs = {**own, **({"ft_noise": UR_LIKE_NOISE} if noisy else {})}  # the row's own sensor wins
+            per_episode = execute(policy, context, kwargs, seeds, offsets)
             paper = {
                 **(PAPER_PCB if label in ("pcb", "pcb_noisy") else {}),
                 **(PAPER_MEMBRANE if workpiece == "membrane" else {}),
@@ -226,7 +232,7 @@ def run_execution(context: Context) -> list[Row]:
                     continue
                 per_episode = execute(
                     policy.with_params(modulation_speed=speed),
-                    context.robot,
+                    context,
                     {"workpiece": "pcb", **EVALUATION_KWARGS},
                     seeds[:sweep_episodes],
                     [home] * sweep_episodes,

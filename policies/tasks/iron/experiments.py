@@ -99,8 +99,7 @@ def _fig7_episode(context: Context, offset: float | None, seed: int, policy: For
         robot=context.robot,
         control="impedance",
         control_hz=policy.control_hz,
-        max_episode_seconds=FIG7_SECONDS,
-        table_offset=offset,
+        **context.variant(max_episode_seconds=FIG7_SECONDS, table_offset=offset),
     )
     try:
         env.reset(seed=seed)
@@ -226,7 +225,8 @@ def run_fig7(context: Context) -> list[Row]:
             "k_vertical_sweep": sweep,
             "spring_bounds": bounds,
         }
-        rows.append(Row(label, {"table_offset": offset}, episodes, fig7_metrics(runs, offset is not None), {}, extra))
+        variant = context.variant(table_offset=offset)
+        rows.append(Row(label, variant, episodes, fig7_metrics(runs, offset is not None), {}, extra))
     _plot_fig7(context, curves, float(target[2]))
     return rows
 
@@ -287,7 +287,7 @@ def run_stiffness(context: Context) -> list[Row]:
         "k_range_n_per_m": list(get_policy(TASK, "position_force").fit.keywords["k_range"]),
     }
     _plot_stiffness(context, policy)
-    return [Row("learned", {}, n_pos, ours, {}, extra)]
+    return [Row("learned", context.variant(), n_pos, ours, {}, extra)]
 
 
 def _ellipse(ax: Any, centre: np.ndarray, matrix: np.ndarray, semi_axes: Any, **kw: Any) -> None:
@@ -342,17 +342,20 @@ def run_task(context: Context) -> list[Row]:
     specs = card(TASK).policies
     for spec in specs:
         policy = _policy(context, spec.name)
-        evaluation, _ = evaluate_policy(spec, policy, episodes, seed, context.robot, quiet=context.quiet)
-        rows.append(_task_row(spec.name, episodes, evaluation.success_rate, evaluation.metrics))
+        evaluation, _ = evaluate_policy(
+            spec, policy, episodes, seed, context.robot, context.variant(), quiet=context.quiet
+        )
+        rows.append(_task_row(context, spec.name, episodes, evaluation.success_rate, evaluation.metrics))
     n_teacher = 1 if context.quick else TEACHER_EPISODES
-    teacher = evaluate_teacher(specs[0], n_teacher, seed, context.robot)
-    rows.append(_task_row("teacher", n_teacher, teacher.success_rate, teacher.metrics))
+    teacher = evaluate_teacher(specs[0], n_teacher, seed, context.robot, context.variant())
+    rows.append(_task_row(context, "teacher", n_teacher, teacher.success_rate, teacher.metrics))
     return rows
 
 
-def _task_row(label: str, episodes: int, success: float, metrics: Mapping[str, float]) -> Row:
+def _task_row(context: Context, label: str, episodes: int, success: float, metrics: Mapping[str, float]) -> Row:
     """``iron_task``'s row: the success, and the task's :data:`METRICS` as row fields (the paper prints none)."""
-    return Row(label, {}, episodes, {"success_rate": success}, {}, {k: metrics.get(v) for k, v in METRICS.items()})
+    extra = {k: metrics.get(v) for k, v in METRICS.items()}
+    return Row(label, context.variant(), episodes, {"success_rate": success}, {}, extra)
 
 
 EXPERIMENTS: tuple[Experiment, ...] = (

@@ -34,4 +34,5 @@ CARD = TaskCard(
     experiments=EXPERIMENTS,
     metrics=METRICS,
     rl=RLSettings("C"),
+    main_policies=("A", "B", "C", "D"),
 )

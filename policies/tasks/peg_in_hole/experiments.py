@@ -150,7 +150,7 @@ def _settings(
 
 def _fit(context: Context, scale: float, demos: int) -> tuple[PegInHolePolicy, Any]:
     """Controller C on the GMM of ``demos`` peg 1 / hole 1 insertions at ``clearance_scale=scale``; the data."""
-    dataset = context.dataset(TASK, demos, env_kwargs={"clearance_scale": scale})
+    dataset = context.dataset(TASK, demos, env_kwargs={"clearance_scale": scale})  # under the run's condition
     data = insertion_data(dataset.iterate_episodes())
     gmm = fit_adjustment_gmm(data, random_state=context.seed)
     return PegInHolePolicy(gmm, "C", float(np.mean(data.push))), data
@@ -159,9 +159,11 @@ def _fit(context: Context, scale: float, demos: int) -> tuple[PegInHolePolicy, A
 def _evaluate(
     context: Context, policy: PegInHolePolicy, variant: dict[str, Any], grid: list[dict[str, Any]]
 ) -> tuple[list[Episode], dict[str, float]]:
+    """``policy`` on the trial ``grid`` with the row's ``variant`` under the run's condition."""
     spec = _grid_spec(policy.controller, grid)
+    env_kwargs = context.variant(variant)
     _, episodes = evaluate_policy(
-        spec, policy, len(grid), context.seed, context.robot, variant, on_step=phase_trace, quiet=context.quiet
+        spec, policy, len(grid), context.seed, context.robot, env_kwargs, on_step=phase_trace, quiet=context.quiet
     )
     return episodes, row_metrics([e.info for e in episodes])
 
@@ -180,7 +182,7 @@ def run_table2(context: Context, n_side: int | None = None, scales: Sequence[flo
     demos, grid, scales = _settings(context, n_side, scales)
     rows = []
     for scale in scales:
-        variant = {"clearance_scale": scale}
+        variant = context.variant(clearance_scale=scale)
         policy, data = _fit(context, scale, demos)
         for controller in CONTROLLERS:
             episodes, ours = _evaluate(context, policy.with_controller(controller), variant, grid)
@@ -188,7 +190,8 @@ def run_table2(context: Context, n_side: int | None = None, scales: Sequence[flo
             rows.append(Row(controller, variant, len(grid), ours, paper_metrics(PAPER_TABLE2[controller]), extra))
             if controller == "C":
                 _plot_fig15(context, policy, data, episodes, scale)
-        teacher = evaluate_teacher(_grid_spec("C", grid), len(grid), context.seed, context.robot, variant)
+        teacher = evaluate_teacher(_grid_spec("C", grid), len(grid), context.seed, context.robot,
+                                   context.variant(variant))
         rows.append(Row("teacher", variant, len(grid), row_metrics(teacher.per_episode)))
     return rows
 
@@ -203,7 +206,7 @@ def run_table3(context: Context, n_side: int | None = None, scales: Sequence[flo
         policy, data = _fit(context, scale, demos)
         for label in labels:
             fit, paper = PAPER_TABLE3[label]
-            variant = {"fit": fit, "clearance_scale": scale}
+            variant = context.variant(fit=fit, clearance_scale=scale)
             _, ours = _evaluate(context, policy, variant, grid)
             extra = {"n_components": policy.gmm.n_components, "demos": data.n_demos}
             rows.append(Row(label, variant, len(grid), ours, paper_metrics(paper), extra))

@@ -56,12 +56,14 @@ def _tracking(policy: PolishPolicy) -> Any:
     return on_step
 
 
-def _row(label: str, ev: Evaluation, traces: list[list[tuple]] | None, episodes: int, paper: dict) -> Row:
+def _row(
+    ctx: Context, label: str, ev: Evaluation, traces: list[list[tuple]] | None, episodes: int, paper: dict
+) -> Row:
     ours = {key: ev.metrics[source] for key, source in METRICS.items()} | {"success_rate": ev.success_rate}
     if traces is not None:
         bands = [np.mean(np.abs(t[:, 1] - t[:, 3]) <= 3 * t[:, 4]) for t in map(np.asarray, traces) if len(t)]
         ours = {"in_3sigma_fraction": float(np.mean(bands)) if bands else float("nan"), **ours}
-    return Row(label, {}, episodes, ours, paper)
+    return Row(label, ctx.variant(), episodes, ours, paper)
 
 
 def run_fig12(ctx: Context) -> list[Row]:
@@ -82,12 +84,13 @@ def run_fig12(ctx: Context) -> list[Row]:
     rows = []
     for label, policy in (("lfd", lfd), ("constant_force", lfd.as_constant_force())):
         ev, episodes = evaluate_policy(
-            spec, policy, held_out, seed, ctx.robot, on_step=_tracking(policy), quiet=ctx.quiet
+            spec, policy, held_out, seed, ctx.robot, ctx.variant(), on_step=_tracking(policy), quiet=ctx.quiet
         )
-        rows.append(_row(label, ev, [e.trace for e in episodes], held_out, PAPER if label == "lfd" else {}))
+        rows.append(_row(ctx, label, ev, [e.trace for e in episodes], held_out, PAPER if label == "lfd" else {}))
         if label == "lfd" and (out := ctx.plot("polish_force_tracking.png")) is not None and episodes[0].trace:
             figures.force_tracking(np.asarray(episodes[0].trace), out)
-    rows.append(_row("teacher", evaluate_teacher(spec, held_out, seed, ctx.robot), None, held_out, {}))
+    teacher = evaluate_teacher(spec, held_out, seed, ctx.robot, ctx.variant())
+    rows.append(_row(ctx, "teacher", teacher, None, held_out, {}))
     if (out := ctx.plot("polish_force_map.png")) is not None:
         figures.force_map(lfd, out)
     if (out := ctx.plot("polish_gmm_gmr.png")) is not None:

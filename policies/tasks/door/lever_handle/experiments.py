@@ -67,7 +67,7 @@ def run(context: Context) -> list[Row]:
             policy.stiffness.eta > 0.5,
             "seed 003 Figs. 4-6: lever handle, reproduction (blue), commanded (red), demos (grey)",
         )
-    return [Row("hsmm", variant(spec), episodes, ours, dict(PAPER), extra)]
+    return [Row("hsmm", context.variant(variant(spec)), episodes, ours, dict(PAPER), extra)]
 
 
 TABLE_1 = Experiment(

@@ -90,23 +90,26 @@ def run_door(context: Context) -> list[Row]:
     }
     episodes = 1 if context.quick else 20
     seed = context.seed + EVAL_SEED
+    variant = context.variant(mechanism="push_bar")
     rows, curves = [], {}
     from policies.tasks.registry import card
 
     for spec in card(TASK).policies:
         policy = spec.fit_from(datasets, seed=context.seed)
-        _, done = evaluate_policy(spec, policy, episodes, seed, context.robot, on_step=step_record, quiet=context.quiet)
+        _, done = evaluate_policy(
+            spec, policy, episodes, seed, context.robot, context.variant(), on_step=step_record, quiet=context.quiet
+        )
         traces = [e.trace for e in done]
         curves[spec.name] = traces[0]
-        rows.append(Row(spec.name, {"mechanism": "push_bar"}, episodes, door_metrics([e.info for e in done], traces)))
-    run, env, _ = record(TASK, context.robot, episodes, seed)
+        rows.append(Row(spec.name, variant, episodes, door_metrics([e.info for e in done], traces)))
+    run, env, _ = record(TASK, context.robot, episodes, seed, context.variant())
     wrapped = _StepTrace(env)
     try:
         run(wrapped)
     finally:
         env.close()
     curves["teacher"] = wrapped.traces[0]
-    rows.append(Row("teacher", {"mechanism": "push_bar"}, episodes, door_metrics(wrapped.finals, wrapped.traces)))
+    rows.append(Row("teacher", variant, episodes, door_metrics(wrapped.finals, wrapped.traces)))
     claims = {
         "position_force": "the force profile opens the door (Fig. 15)",
         "position_only": "fails: pauses at the bar until the positional error builds up, then catches up hastily",
