@@ -22,6 +22,17 @@ sb3 = pytest.importorskip("stable_baselines3")
 BUTTON = rl_task("button")
 
 
+@pytest.fixture(autouse=True, scope="module")
+def one_torch_thread():
+    """One torch thread, as every RL run here (on 2 shared cores two threads made SB3's updates ~4x slower)."""
+    import torch
+
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(threads)
+
+
 @pytest.fixture(scope="module")
 def data_root(shared_datasets):
     return shared_datasets
@@ -221,9 +232,14 @@ def test_train_cli_writes_the_contract_and_refuses_to_overwrite(button_demos, da
         train.main(argv)
 
 
-def test_rl_compare_runs_methods_beside_the_lfd_policy_and_the_teacher(button_demos, data_root, tmp_path):
+def test_rl_compare_runs_methods_beside_the_lfd_policy_and_the_teacher_and_resumes(button_demos, data_root,
+                                                                                   tmp_path, monkeypatch):
     from force_envs.cli import rl_compare
+    from policies.rl import compare
 
+    trained = []
+    train = compare._train
+    monkeypatch.setattr(compare, "_train", lambda c, m, s, base: trained.append((m, s)) or train(c, m, s, base))
     out = tmp_path / "c.json"
     argv = ["--task", "button", "--methods", "scratch", "residual", "--seeds", "1", "--steps", "30",
             "--eval-every", "30", "--eval-episodes", "1", "--demos", "2", "--robot", "floating", "--data",
@@ -239,3 +255,14 @@ def test_rl_compare_runs_methods_beside_the_lfd_policy_and_the_teacher(button_de
     assert (tmp_path / "rl_button.png").exists() and (tmp_path / "runs" / "button-residual-seed0.json").exists()
     with pytest.raises(SystemExit, match="overwrite"):
         rl_compare.main(argv)
+    # resume: the same comparison again reads both runs back; with scratch's run file gone (as if the comparison
+    # had stopped before it finished), only scratch trains; a comparison with other settings is refused
+    assert trained == [("scratch", 0), ("residual", 0)]
+    again = rl_compare.main(argv[:-4])  # without --json and --plots
+    assert trained == [("scratch", 0), ("residual", 0)] and again["runs"] == data["runs"]
+    (tmp_path / "runs" / "button-scratch-seed0.json").unlink()
+    resumed = rl_compare.main(argv[:-4])
+    assert trained[2:] == [("scratch", 0)] and resumed["runs"][1] == data["runs"][1]
+    with pytest.raises(SystemExit, match="other settings"):
+        rl_compare.main([*argv[:7], "--steps", "40", *argv[9:-4]])
+    assert len(trained) == 3

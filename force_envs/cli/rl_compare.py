@@ -9,10 +9,13 @@ teacher beside them.
 Records the task's teacher demos into ``--data`` if they are not there (``--demos`` episodes, default the paper's
 number), fits the task's LfD policy once (the residual's base), and trains each (method, seed) in its own worker
 process with one torch / BLAS thread (``--workers``, default 2: one per core); each run's checkpoint and JSON object
-land in ``--out`` as it finishes (an earlier comparison's are kept unless ``--overwrite``). Prints per method the
-success at 0 / 10k / 20k / 30k env steps (the learning curve), the success and main metrics of the kept model (each
-run keeps its validation-best model, ``policies.rl.training``) and the env steps it was kept at, the env steps to 80 %
-of the teacher's success and the wall time; writes rl_compare.py's JSON contract (docs/design.md "Result files")
+land in ``--out`` as it finishes. It resumes where it stopped: run again with the same arguments, it reads the
+finished runs back from ``--out`` and trains only the missing ones (more methods or seeds: only the new runs); the
+run files of a comparison with other settings, or an existing ``--json``, make it refuse unless ``--overwrite``
+(which trains every run again). Prints per method the success at 0 / 10k / 20k / 30k env steps (the learning
+curve), the success and main metrics of the kept model (each run keeps its validation-best model,
+``policies.rl.training``) and the env steps it was kept at, the env steps to 80 % of the teacher's success and the
+wall time; writes rl_compare.py's JSON contract (docs/design.md "Result files")
 and the curves (``rl_<task>.png`` in ``--plots``).
 """
 
@@ -66,7 +69,8 @@ def main(argv: list[str] | None = None) -> dict:
     parser.add_argument("--quick", action="store_true", help="smoke run: 1 seed, 300 steps, 1 episode a point")
     parser.add_argument("--json", default=None, help="write rl_compare.py's JSON contract here")
     parser.add_argument("--plots", default=None, help="folder for the learning-curve figure")
-    parser.add_argument("--overwrite", action="store_true", help="replace the run files of an earlier comparison")
+    parser.add_argument("--overwrite", action="store_true",
+                        help="train every run again, replacing the run files in --out and --json")
     parser.add_argument("--quiet", action="store_true", help="no progress bars")
     args = parser.parse_args(argv)
     if args.quick:

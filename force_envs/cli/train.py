@@ -4,13 +4,14 @@
     force-envs train --task polish --method bc --data D --steps 30000 --eval-every 5000
 
 Methods (``policies.rl.training``): ``scratch`` (stock SAC), ``bc`` (behaviour-cloned actor, demos kept in the
-replay buffer, critic burn-in), ``demo_replay`` (RLPD-style: symmetric demo sampling, LayerNorm critics) and
+replay buffer, critic burn-in), ``demo_replay`` (RLPD-style: symmetric demo sampling, LayerNorm critics),
 ``residual`` (SAC adding a bounded correction to the task's LfD policy, fitted from the demos unless ``--base``
-names a fitted ``.npz``). The demos' dataset (under ``--data``, a datasets root written by ``force-envs record``)
-fixes the robot and the task variant for every method; the agent acts at ``--agent-hz`` (25 Hz, which divides every
-teacher's rate) in ``delta_pose`` mode, the demos resampled to it. Prints the learning curve (deterministic
-evaluations every ``--eval-every`` env steps on held-out seeds) and writes train.py's JSON contract (docs/design.md
-"Result files"). Needs the ``rl`` extra (torch, stable-baselines3).
+names a fitted ``.npz``, with a deviation penalty toward the base in the actor's loss) and ``residual_nopenalty``
+(the same without the penalty: the ablation). The demos' dataset (under ``--data``, a datasets root written by
+``force-envs record``) fixes the robot and the task variant for every method; the agent acts at ``--agent-hz``
+(25 Hz, which divides every teacher's rate) in ``delta_pose`` mode, the demos resampled to it. Prints the learning
+curve (deterministic evaluations every ``--eval-every`` env steps on held-out seeds) and writes train.py's JSON
+contract (docs/design.md "Result files"). Needs the ``rl`` extra (torch, stable-baselines3).
 """
 
 from __future__ import annotations
@@ -23,7 +24,7 @@ from demos.teachers import TEACHERS
 from force_envs.atomic_file import write_json
 from policies.rl.resample import AGENT_HZ
 from policies.rl.setup import rl_task, rl_tasks
-from policies.rl.training import METHODS, train_agent
+from policies.rl.training import METHODS, RESIDUAL_METHODS, train_agent
 
 
 def format_curve(result: dict) -> str:
@@ -42,7 +43,8 @@ def main(argv: list[str] | None = None) -> dict:
     parser.add_argument("--method", choices=METHODS, required=True, help="scratch, or a warm start")
     parser.add_argument("--data", default="datasets",
                         help="datasets root holding the task's teacher demos (fixes the robot and variant)")
-    parser.add_argument("--base", default=None, help="residual only: a fitted LfD policy (.npz); default: fit it")
+    parser.add_argument("--base", default=None,
+                        help="residual methods only: a fitted LfD policy (.npz); default: fit it")
     parser.add_argument("--steps", type=int, default=30000, help="env steps (agent steps) of training")
     parser.add_argument("--seed", type=int, default=0, help="seed of SAC and the training env")
     parser.add_argument("--eval-every", type=int, default=5000, help="env steps between learning-curve points")
@@ -61,8 +63,8 @@ def main(argv: list[str] | None = None) -> dict:
     dataset = load_dataset(TEACHERS[rl.task].dataset_id, args.data)
     base = None
     if args.base:
-        if args.method != "residual":
-            raise SystemExit("--base is for --method residual")
+        if args.method not in RESIDUAL_METHODS:
+            raise SystemExit(f"--base is for the residual methods {list(RESIDUAL_METHODS)}")
         import policies
 
         base = policies.load(args.base)

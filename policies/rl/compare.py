@@ -2,16 +2,20 @@
 
 :func:`compare` records (or finds) the task's teacher dataset, fits the task's LfD policy once (the residual's base
 and the LfD line), evaluates it and the teacher on the evaluation episodes every run uses, and hands each
-(method, seed) run to a :class:`policies.matrix.Backend` (local spawned workers, one torch / BLAS thread each, or
-Ray). :func:`summary_rows` reduces the curves to the issue's table: success at chosen env steps, the main metrics
-at the end, and the env steps to reach 80 % of the teacher's success. :func:`plot_curves` draws the learning curves.
+(method, seed) run that is not finished yet to a :class:`policies.matrix.Backend` (local spawned workers, one torch
+/ BLAS thread each, or Ray). It resumes: a run whose JSON object in ``work_dir`` was written by a comparison with
+the same run settings (:meth:`Comparison.run_settings`) is finished and read back instead of trained again, and the
+base is the one saved beside it (the finished residual runs' own).
+:func:`summary_rows` reduces the curves to the issue's table: success at chosen env steps, the main metrics at the
+end, and the env steps to reach 80 % of the teacher's success. :func:`plot_curves` draws the learning curves.
 """
 
 from __future__ import annotations
 
+import json
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
@@ -19,7 +23,7 @@ import numpy as np
 
 from policies.evaluation import evaluate_teacher
 from policies.rl.setup import RLTask, rl_task
-from policies.rl.training import EVAL_SEED, METHODS, SACSettings, evaluate, train_agent
+from policies.rl.training import EVAL_SEED, METHODS, RESIDUAL_METHODS, SACSettings, evaluate, train_agent
 
 
 @dataclass(frozen=True)
@@ -46,6 +50,13 @@ class Comparison:
             raise ValueError(f"unknown methods {unknown}; choose from {list(METHODS)}")
         rl_task(self.task)
 
+    def run_settings(self) -> dict[str, Any]:
+        """What makes a run of this comparison the same run (the JSON object keeps it under
+        ``details["comparison"]``): task, budget, evaluation, demos, robot, rate and the SAC settings."""
+        fields = ("task", "steps", "eval_every", "eval_episodes", "demos", "robot", "agent_hz")
+        settings = {k: getattr(self, k) for k in fields} | {"sac": asdict(SACSettings())}
+        return json.loads(json.dumps(settings))  # as read back from a run file (tuples become lists)
+
 
 def _dataset(c: Comparison) -> Any:
     from policies.experiments import cached_dataset
@@ -59,19 +70,33 @@ def run_files(c: Comparison, method: str, seed: int) -> tuple[Path, Path]:
     return stem.with_suffix(".zip"), stem.with_suffix(".json")
 
 
+def finished_run(c: Comparison, method: str, seed: int) -> dict[str, Any] | None:
+    """Run (``method``, ``seed``)'s JSON object if this comparison finished it (:func:`_train` writes the object
+    last, so a run without one is not finished: ``None``); ``FileExistsError`` if the object is a run of another
+    comparison (other run settings)."""
+    record = run_files(c, method, seed)[1]
+    if not record.exists():
+        return None
+    result = json.loads(record.read_text())
+    if result.get("details", {}).get("comparison") != c.run_settings():
+        raise FileExistsError(f"{record} is a run of a comparison with other settings")
+    return result
+
+
 def _train(c: Comparison, method: str, seed: int, base_file: str) -> dict[str, Any]:
-    """One run in a worker: saves its checkpoint and JSON object (so a finished run survives a later failure) and
-    returns the object."""
+    """One run in a worker: saves its checkpoint and JSON object (so a finished run survives a later failure; the
+    object's ``details["comparison"]`` marks whose run it is) and returns the object."""
     import torch
 
     import policies
     from force_envs.atomic_file import write_json
 
     torch.set_num_threads(1)
-    base = policies.load(base_file) if method == "residual" else None
+    base = policies.load(base_file) if method in RESIDUAL_METHODS else None
     checkpoint, record = run_files(c, method, seed)
     result = train_agent(rl_task(c.task), method, _dataset(c), c.steps, seed, c.eval_every, c.eval_episodes,
                          c.agent_hz, base, checkpoint, SACSettings(), quiet=True).to_json()
+    result["details"]["comparison"] = c.run_settings()
     write_json(str(record), result)
     return result
 
@@ -92,20 +117,26 @@ def teacher_line(rl: RLTask, robot: str, episodes: int) -> dict[str, float]:
 
 
 def compare(c: Comparison, backend: Any, quiet: bool = False, overwrite: bool = False) -> dict[str, Any]:
-    """Run the comparison; returns rl_compare.py's JSON contract (docs/design.md "Result files"). Refuses to
-    replace the checkpoints or run files of an earlier comparison in ``c.work_dir`` unless ``overwrite``."""
+    """Run the comparison; returns rl_compare.py's JSON contract (docs/design.md "Result files"). Runs finished
+    in ``c.work_dir`` by a comparison with the same run settings are read back, not trained again; a run file of
+    another comparison makes it refuse (``FileExistsError``) unless ``overwrite``, which trains every run again."""
     import policies
 
-    existing = [str(p) for m in c.methods for s in range(c.seeds) for p in run_files(c, m, s) if p.exists()]
-    if existing and not overwrite:
-        raise FileExistsError(f"{len(existing)} run files exist (e.g. {existing[0]}); pass overwrite=True")
+    cells = [(m, s) for m in c.methods for s in range(c.seeds)]
+    finished = {} if overwrite else {cell: finished_run(c, *cell) for cell in cells}
     rl = rl_task(c.task)
     dataset = _dataset(c)
     c.work_dir.mkdir(parents=True, exist_ok=True)
-    base = rl.fit_base(dataset, seed=0)
-    base_file = policies.save(base, c.work_dir / f"{c.task}-{rl.spec.name}.npz", label=rl.spec.key)
-    jobs = [(c, m, s, str(base_file)) for m in c.methods for s in range(c.seeds)]
-    runs = backend.map(_train, jobs, desc=f"rl {c.task}", quiet=quiet)
+    base_file = c.work_dir / f"{c.task}-{rl.spec.name}.npz"
+    if any(finished.values()) and base_file.exists():  # resuming: the base the finished runs corrected
+        base = policies.load(base_file)
+    else:
+        base = rl.fit_base(dataset, seed=0)
+        base_file = policies.save(base, base_file, label=rl.spec.key)
+    todo = [cell for cell in cells if finished.get(cell) is None]
+    trained = dict(zip(todo, backend.map(_train, [(c, m, s, str(base_file)) for m, s in todo],
+                                         desc=f"rl {c.task}", quiet=quiet), strict=True))
+    runs = [finished.get(cell) or trained[cell] for cell in cells]
     return {
         "task": c.task,
         "runs": runs,

@@ -24,8 +24,10 @@ gripper's 1 where there is one): the base's target relative to the TCP (3, m), i
 translational and rotational stiffness (3 + 3), its feed-forward wrench (6, N and N m). The reward is the sum of the
 env's rewards over the ``r`` steps minus ``cost * mean(a^2)``, a prior toward the base (a KL-style regulariser, as
 in KL-regularised RL toward a behaviour policy): with none, SAC's actor climbed the critic's extrapolation away
-from zero and Button's success fell from 1.0 to 0.4-0.8 within 10k steps. ``info`` is the last step's plus
-``residual_cost``. The base policy sees only public observations.
+from zero and Button's success fell from 1.0 to 0.4-0.8 within 10k steps. That cost reaches the actor only through
+the critic's estimate; the ``residual`` method also penalises the residual in the actor's loss
+(:mod:`policies.rl.regularized_sac`). ``info`` is the last step's plus ``residual_cost``. The base policy sees only
+public observations.
 """
 
 from __future__ import annotations

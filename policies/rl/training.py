@@ -2,25 +2,31 @@
 learning curve of deterministic evaluations. ``force-envs train`` is its command line; ``force-envs rl-compare``
 runs methods x seeds of it.
 
-Methods (all stable-baselines3 SAC, same agent rate, network sizes, batch and evaluation episodes):
+Methods (all stable-baselines3 SAC, same agent rate, network sizes, batch, update schedule and evaluation episodes):
 
-=============== ====================================================================================================
-``scratch``     stock SAC: uniform-random warm-up of :attr:`SACSettings.learning_starts` steps, automatic entropy.
-``bc``          the actor behaviour-cloned on the demos at the agent's rate (:mod:`policies.rl.bc`), the demos kept
-                in the replay buffer, a critic burn-in on them with the actor frozen, then SAC from the clone (no
-                random warm-up).
-``demo_replay`` RLPD (Ball et al. 2023): symmetric sampling, half of each batch from the demos
-                (:mod:`policies.rl.buffers`), LayerNorm critics (:mod:`policies.rl.networks`), update-to-data ratio
-                :attr:`SACSettings.utd`; random initialisation and warm-up as ``scratch``.
-``residual``    SAC on :class:`policies.rl.residual.ResidualWrapper` around the task's LfD policy: the actor's mean
-                head zeroed (the agent starts as the base), a narrow fixed exploration (log-std
-                :attr:`SACSettings.residual_log_std`) and a fixed small entropy coefficient, no random warm-up; the
-                actor is frozen for the first :attr:`SACSettings.residual_burn_in` steps while the critics learn.
-                docs/design.md "RL warm starts": stock SAC's random warm-up and automatic entropy wrecked the base.
-=============== ====================================================================================================
+====================== =============================================================================================
+``scratch``            stock SAC: uniform-random warm-up of :attr:`SACSettings.learning_starts` steps, automatic
+                       entropy.
+``bc``                 the actor behaviour-cloned on the demos at the agent's rate (:mod:`policies.rl.bc`), the demos
+                       kept in the replay buffer, a critic burn-in on them with the actor frozen, then SAC from the
+                       clone (no random warm-up).
+``demo_replay``        RLPD (Ball et al. 2023): symmetric sampling, half of each batch from the demos
+                       (:mod:`policies.rl.buffers`), LayerNorm critics (:mod:`policies.rl.networks`), update-to-data
+                       ratio :attr:`SACSettings.utd` times the others'; random initialisation and warm-up as
+                       ``scratch``.
+``residual``           SAC on :class:`policies.rl.residual.ResidualWrapper` around the task's LfD policy: the actor's
+                       mean head zeroed (the agent starts as the base), a narrow fixed exploration (log-std
+                       :attr:`SACSettings.residual_log_std`) and a fixed small entropy coefficient, no random
+                       warm-up; the actor is frozen for the first :attr:`SACSettings.residual_burn_in` steps while
+                       the critics learn, then learns slowly (:attr:`SACSettings.residual_actor_lr_scale`) with a
+                       deviation penalty toward the base in its loss (:mod:`policies.rl.regularized_sac`, weight
+                       :attr:`SACSettings.residual_beta`). docs/design.md "RL warm starts": stock SAC's random
+                       warm-up and automatic entropy wrecked the base.
+``residual_nopenalty`` the ablation: ``residual`` without the deviation penalty (``beta = 0``).
+====================== =============================================================================================
 
-The agent's env is the demos' env (robot and variant from the dataset), ``delta_pose`` at ``agent_hz`` (residual:
-``impedance`` at the base's rate inside the wrapper). Evaluation: ``eval_episodes`` deterministic episodes on
+The agent's env is the demos' env (robot and variant from the dataset), ``delta_pose`` at ``agent_hz`` (the residual
+methods: ``impedance`` at the base's rate inside the wrapper). Evaluation: ``eval_episodes`` deterministic episodes on
 env seeds ``EVAL_SEED + i`` and the base policy's evaluation reset options ``i`` (Polish's held-out paths), the same
 for every method and seed: the learning curve's ``success_rate`` and metrics.
 
@@ -54,7 +60,9 @@ from policies.rl.resample import AGENT_HZ
 from policies.rl.residual import ResidualWrapper
 from policies.rl.setup import RLTask
 
-METHODS = ("scratch", "bc", "demo_replay", "residual")
+METHODS = ("scratch", "bc", "demo_replay", "residual", "residual_nopenalty")
+#: The methods that train a residual on the task's LfD policy (they need a base policy).
+RESIDUAL_METHODS = ("residual", "residual_nopenalty")
 #: The agent's action mode for the non-residual methods (the RL default of the envs).
 AGENT_CONTROL = "delta_pose"
 #: Evaluation episodes use env seeds EVAL_SEED + i (held out from training, which seeds from the run's seed).
@@ -65,20 +73,25 @@ VALIDATION_SEED = 20_000
 
 @dataclass(frozen=True)
 class SACSettings:
-    """SAC settings per method (SB3 defaults otherwise: lr 3e-4, tau 0.005, gamma 0.99, one update per step).
+    """SAC settings per method (SB3 defaults otherwise: lr 3e-4, tau 0.005, gamma 0.99).
 
-    Networks of 2 x 128 and batches of 128 (SB3: 2 x 256, 256) for every method: on one core an update costs
-    ~60 % of SB3's default, which is what fits 4 methods x 3 tasks on 2 cores.
+    Networks of 2 x 128 for every method (SB3: 2 x 256): on one core an update costs ~60 % of SB3's default, which
+    is what fits 4 methods x 3 tasks on 2 cores. The update schedule (``batch_size``, ``train_freq``,
+    ``gradient_steps``, ``fused_adam``) is set for wall time at equal learning (numbers below).
     """
 
     net_arch: tuple[int, ...] = (128, 128)
-    batch_size: int = 128
+    batch_size: int = 256
+    train_freq: int = 4  #: env steps between SAC updates (SB3's ``train_freq``)
+    gradient_steps: int = 2  #: gradient steps per update (scratch, bc, residual; demo_replay: :attr:`utd`)
+    fused_adam: bool = True  #: torch's fused Adam kernel for the actor and critics (same algorithm)
     learning_starts: int = 1000  #: scratch and demo_replay: uniform-random steps before the first update
     bc_gradient_steps: int = 3000
     bc_log_std: float = -2.0  #: the clone's exploration after BC (pre-tanh std 0.14)
     burn_in_steps: int = 2000  #: critic updates on the demos before bc fine-tuning
     demo_fraction: float = 0.5  #: RLPD's symmetric sampling
-    utd: int = 2  #: demo_replay's gradient steps per env step (RLPD uses up to 20 with an ensemble; 2 fits 2 cores)
+    #: demo_replay's gradient steps per env step (RLPD uses up to 20 with an ensemble; 2 fits 2 cores)
+    utd: float = 1.0
     residual_log_std: float = -2.0  #: pre-tanh std 0.14 of the bounds: enough spread for the critic to see actions
     residual_ent_coef: float = 0.001
     residual_burn_in: int = 2000  #: env steps with the actor frozen (the residual stays at zero mean)
@@ -86,6 +99,10 @@ class SACSettings:
     #: within ~500 steps at the full 3e-4 (Button: 1.0 -> 0.0 success right after the burn-in), and at 0.1x Button
     #: still fell to 0.4-0.8 within 10k steps (without the residual cost)
     residual_actor_lr_scale: float = 0.03
+    #: ``residual``'s deviation penalty beta (dimensionless): the actor loss adds beta x the batch's mean |Q| x the
+    #: mean squared deterministic residual (:mod:`policies.rl.regularized_sac`; TD3+BC's lambda = alpha / mean|Q|
+    #: with beta = 1 / alpha). 0.4 is TD3+BC's alpha = 2.5, the value its paper uses on every D4RL task.
+    residual_beta: float = 0.4
 
 
 class Greedy:
@@ -101,10 +118,10 @@ class Greedy:
 def make_agent_env(rl: RLTask, dataset: Any, method: str, agent_hz: float = AGENT_HZ,
                    base: TaskPolicy | None = None) -> gym.Env:
     """The env the agent of ``method`` acts in, with the task's reset options applied (kept across resets)."""
-    if method != "residual":
+    if method not in RESIDUAL_METHODS:
         return rl.make_env(dataset, AGENT_CONTROL, agent_hz)
     if base is None:
-        raise ValueError("the residual method needs a base policy")
+        raise ValueError(f"method {method!r} needs a base policy")
     return ResidualWrapper(rl.make_env(dataset, "impedance", base.control_hz), base, agent_hz)
 
 
@@ -191,20 +208,6 @@ def thaw_actor_callback(at_step: int):
     return ThawActor()
 
 
-def _slow_actor_sac(scale: float) -> type:
-    """SB3's SAC with the actor's learning rate ``scale`` times the schedule's (SB3 sets one rate for all
-    optimisers at every update, so the scale is applied after it)."""
-    from stable_baselines3 import SAC
-
-    class SlowActorSAC(SAC):
-        def _update_learning_rate(self, optimizers) -> None:
-            super()._update_learning_rate(optimizers)
-            for group in self.actor.optimizer.param_groups:
-                group["lr"] = self.lr_schedule(self._current_progress_remaining) * scale
-
-    return SlowActorSAC
-
-
 def make_model(method: str, env: gym.Env, demos: DemoReplay | None, steps: int, seed: int,
                settings: SACSettings) -> tuple[Any, dict[str, Any]]:
     """The SB3 SAC of ``method``, warm-started as the module docstring says; also what the warm start did."""
@@ -213,26 +216,29 @@ def make_model(method: str, env: gym.Env, demos: DemoReplay | None, steps: int, 
     from policies.rl.bc import behaviour_clone, critic_burn_in, set_log_std, zero_mean_output
     from policies.rl.buffers import SymmetricReplayBuffer
     from policies.rl.networks import LayerNormSACPolicy
+    from policies.rl.regularized_sac import RegularizedSAC
 
     s = settings
     n_demo = 0 if demos is None else len(demos.transitions["actions"])
     common = {"env": env, "seed": seed, "verbose": 0, "batch_size": s.batch_size, "buffer_size": steps + n_demo + 1,
-              "policy_kwargs": {"net_arch": list(s.net_arch)}}
+              "train_freq": s.train_freq, "gradient_steps": s.gradient_steps,
+              "policy_kwargs": {"net_arch": list(s.net_arch), "optimizer_kwargs": {"fused": s.fused_adam}}}
     notes: dict[str, Any] = {}
     if method == "scratch":
         return SAC("MultiInputPolicy", learning_starts=s.learning_starts, **common), notes
-    if method == "residual":
-        model = _slow_actor_sac(s.residual_actor_lr_scale)("MultiInputPolicy", learning_starts=0,
-                                                            ent_coef=s.residual_ent_coef, **common)
+    if method in RESIDUAL_METHODS:
+        beta = s.residual_beta if method == "residual" else 0.0
+        model = RegularizedSAC("MultiInputPolicy", learning_starts=0, ent_coef=s.residual_ent_coef,
+                               deviation_penalty=beta, actor_lr_scale=s.residual_actor_lr_scale, **common)
         zero_mean_output(model)
         set_log_std(model, s.residual_log_std)
         return model, notes
     if demos is None:
         raise ValueError(f"method {method!r} needs demos")
     if method == "demo_replay":
-        model = SAC(LayerNormSACPolicy, learning_starts=s.learning_starts, gradient_steps=s.utd,
-                    replay_buffer_class=SymmetricReplayBuffer,
-                    replay_buffer_kwargs={"demo_fraction": s.demo_fraction, "demo_size": n_demo + 1}, **common)
+        model = SAC(LayerNormSACPolicy, learning_starts=s.learning_starts, replay_buffer_class=SymmetricReplayBuffer,
+                    replay_buffer_kwargs={"demo_fraction": s.demo_fraction, "demo_size": n_demo + 1},
+                    **{**common, "gradient_steps": round(s.utd * s.train_freq)})
         notes["demo_transitions"] = model.replay_buffer.add_demos(demos.transitions)
         return model, notes
     if method == "bc":
@@ -289,7 +295,7 @@ def train_agent(rl: RLTask, method: str, dataset: Any, steps: int, seed: int = 0
         raise ValueError("steps, eval_every and eval_episodes must be >= 1")
     settings = settings or SACSettings()
     t0 = time.perf_counter()
-    if method == "residual" and base is None:
+    if method in RESIDUAL_METHODS and base is None:
         base = rl.fit_base(dataset, seed)
     env = make_agent_env(rl, dataset, method, agent_hz, base)
     eval_env = make_agent_env(rl, dataset, method, agent_hz, base)
@@ -310,7 +316,7 @@ def train_agent(rl: RLTask, method: str, dataset: Any, steps: int, seed: int = 0
     snapshot = lambda: copy.deepcopy(model.policy.state_dict())  # noqa: E731
     curve = learning_curve_callback(evaluate_now, validate_now, snapshot, eval_every, steps, quiet)
     curve.add_row(0)
-    callbacks = [curve] + ([thaw_actor_callback(settings.residual_burn_in)] if method == "residual" else [])
+    callbacks = [curve] + ([thaw_actor_callback(settings.residual_burn_in)] if method in RESIDUAL_METHODS else [])
     model.learn(total_timesteps=steps, callback=callbacks)
     _, best_row, best_params = curve.best
     model.policy.load_state_dict(best_params)
