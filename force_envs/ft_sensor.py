@@ -217,6 +217,13 @@ class FTSensor:
         ext = self.true_force(data)
         return bool(ext @ ext > limit * limit)
 
+    @property
+    def bias(self) -> np.ndarray:
+        """(6,) this episode's bias in the raw reading (N, N m; zeros for a sensor without one): what zeroing the
+        sensor in free space at the episode's start removes. In the compensated sensor-frame ``wrench`` it reads
+        as ``-bias`` (the compensation's sign), in the base frame as ``-R bias`` per three axes."""
+        return self._bias.copy()
+
     def true_force(self, data: mujoco.MjData) -> np.ndarray:
         """The true external force on the tool (3,), N, base frame: ``F_ext = -R f - m g`` from the noise-free,
         unsaturated, unfiltered reading (inertial forces included, as in the compensated channel)."""

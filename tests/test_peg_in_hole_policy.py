@@ -367,13 +367,13 @@ def test_registry_and_experiment_pieces():
 
 def test_grid_teacher_demonstrates_on_the_grid_starts():
     grid = [{"hole_offset": (0.004, -0.004), "hole_tilt": (12.0, 0.0)}]
-    run, env, successes = grid_teacher(grid)("floating", 1, 0, {"privileged": True})
+    run, env, successes = grid_teacher(grid)("floating", 1, 0)
     starts = []
 
     class Spy(gym.Wrapper):
         def reset(self, **kw):
             obs, info = self.env.reset(**kw)
-            starts.append(obs["priv_hole_pos"].copy())
+            starts.append(self.env.unwrapped.task.hole_pos.copy())  # the teacher's own env is not privileged
             return obs, info
 
     run(Spy(env))

@@ -289,7 +289,7 @@ def test_constant_force_on_polish_env_tracks_the_force():
     policy = PolishPolicy(None, [0.03, 9.0, 0.5], use_map=False)
     obs, _ = env.reset(seed=0, options={"path_angle": 60.0})
     state, forces, contact = None, [], []
-    for _ in range(400):
+    for _ in range(440):  # 0.3 s of them hold still while the policy tares its sensor
         action, state = policy.predict(obs, state)
         obs, _, terminated, truncated, info = env.step(action)
         forces.append(info["contact_force_true"])  # ground truth, for this check only

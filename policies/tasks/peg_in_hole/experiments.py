@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from typing import Any
 
 import gymnasium as gym
@@ -26,6 +26,7 @@ import numpy as np
 
 from demos.peg_teacher import RATE_HZ, InsertionPerson, RobotProgram, demonstrate
 from demos.teachers import TEACHERS, Recording
+from demos.teaching import recording, succeeded, teacher_env
 from policies.evaluation import evaluate_policy, evaluate_teacher
 from policies.experiments import Context, Experiment, Row
 from policies.protocol import Episode
@@ -104,18 +105,14 @@ def grid_teacher(options: Sequence[Mapping[str, Any]]) -> Callable[..., Recordin
     """A :attr:`PolicySpec.teacher`: :mod:`demos.peg_teacher`'s demonstrations on the reset ``options``."""
 
     def teach(robot: str, episodes: int, seed: int, env_kwargs: Mapping[str, Any] | None = None) -> Recording:
-        env = gym.make(
-            TEACHERS[TASK].env_id, robot=robot, control="impedance", control_hz=RATE_HZ, **dict(env_kwargs or {})
-        )
-        successes: list[bool] = []
+        env = teacher_env(TEACHERS[TASK].env_id, env_kwargs, robot=robot, control="impedance", control_hz=RATE_HZ)
 
-        def run(recording_env: gym.Env) -> None:
+        def demonstrations(recording_env: gym.Env) -> Iterator[bool]:
             wrapped = _OptionResets(recording_env, options)
             for i in range(episodes):
-                info = demonstrate(wrapped, seed + i, RobotProgram(), InsertionPerson())
-                successes.append(bool(info.get("is_success", False)))
+                yield succeeded(demonstrate(wrapped, seed + i, RobotProgram(), InsertionPerson()))
 
-        return Recording(run, env, successes)
+        return recording(env, demonstrations)
 
     return teach
 

@@ -21,6 +21,7 @@ import numpy as np
 
 from force_envs.sim.polyline import Polyline
 from policies.models import quaternion
+from policies.models.tare import recording_offset
 
 #: Observation keys a robot logs and the demonstrations are built from (never ``priv_*``).
 DEMO_KEYS = ("time", "tcp_pos", "tcp_quat", "tcp_linvel", "wrench", "path_points", "path_normals")
@@ -132,7 +133,11 @@ def _contact_span(force: np.ndarray, threshold: float) -> slice | None:
 
 
 def demos_from_episodes(
-    episodes: Iterable[Any], contact_threshold: float = 1.0, min_samples: int = 10, trim_stationary: float = 0.002
+    episodes: Iterable[Any],
+    contact_threshold: float = 1.0,
+    min_samples: int = 10,
+    trim_stationary: float = 0.002,
+    tare_time: float = 0.2,
 ) -> list[PathDemo]:
     """Build :class:`PathDemo` s from Minari ``EpisodeData`` (anything with ``.observations``, a dict of arrays).
 
@@ -143,7 +148,11 @@ def demos_from_episodes(
     such samples are skipped. The path is read from the episode's first observation. With ``trim_stationary``
     (m, 0 to keep all) the dwell at the start (pressing before moving off) and at the end (holding after the
     path end) is cut: the demo runs from the last sample within that distance of its first arc length to the
-    first sample within it of its last, the stroke itself.
+    first sample within it of its last, the stroke itself. The sensor is tared first, as the robot does before it
+    polishes (:class:`~policies.tasks.polish.policy.PolishPolicy`, "Sensing"): the mean sensor-frame wrench of the
+    episode's first ``tare_time`` (s; the tool starts in free space above the path) is subtracted from every
+    sample, so a demonstration recorded with a biased sensor yields the force the tool pressed with, not that
+    force plus the bias.
     """
     demos = []
     for ep in episodes:
@@ -156,7 +165,10 @@ def demos_from_episodes(
         pos = np.asarray(obs["tcp_pos"], dtype=float)
         path = SurfacePath(points, normals)
         arc = path.project_many(pos)
-        force = sensed_normal_force(obs["wrench"], obs["tcp_quat"], path.normal_at(arc))
+        t = np.asarray(obs["time"], dtype=float).reshape(len(pos), -1)[:, 0]
+        wrench = np.asarray(obs["wrench"], dtype=float)
+        wrench = wrench - recording_offset(wrench, t, tare_time)
+        force = sensed_normal_force(wrench, obs["tcp_quat"], path.normal_at(arc))
         span = _contact_span(force, contact_threshold)
         if span is not None and trim_stationary > 0:
             span = _moving_span(arc, span, trim_stationary)
@@ -164,7 +176,7 @@ def demos_from_episodes(
             continue
         demos.append(
             PathDemo(
-                t=np.asarray(obs["time"], dtype=float).reshape(len(force), -1)[span, 0].copy(),
+                t=t[span].copy(),
                 pos=pos[span].copy(),
                 vel=np.asarray(obs["tcp_linvel"], dtype=float)[span].copy(),
                 force=force[span].copy(),

@@ -20,8 +20,15 @@ Choices where the paper is silent or does not fit our setting (each one delibera
   arm's ~6 Hz impedance resonance for ``Kp >= 1.6e-3 m/N`` or ``Ki >= 0.03``; ``sigma_F`` is floored at
   ``sigma_min = 0.3 N`` so ``Kp <= 6.7e-4 m/N``. ``X_e`` and its integral part are clipped to ``max_offset``
   (anti-windup).
-* Contact hand-over: at the first sample with ``F_n > contact_threshold`` the integral part is initialised to the
-  approach target's current depth, so ``X_c`` is continuous; ``F_d`` ramps up over ``ramp_time`` and the path
+* Sensing (docs/design.md, "Sensing and randomisation"; :mod:`policies.models.tare`): the robot first holds the
+  approach's start pose for ``tare_settle + tare_time`` and tares the sensor-frame wrench over the last
+  ``tare_time`` of it (a UR program's ``zero_ftsensor`` before a force task; seed 000 states no tare). Every later
+  ``F_n`` is read from the tared wrench, and contact is ``F_n > max(contact_threshold, k sigma)`` with ``sigma`` the
+  RMS norm of the tared force channels' noise (:func:`policies.models.tare.noise_threshold`, ``k =
+  noise_factor``): never a threshold at or below the noise floor. With the ideal sensor the tare reads no noise and
+  the threshold is ``contact_threshold``.
+* Contact hand-over: at the first sample with ``F_n`` above the contact threshold the integral part is initialised
+  to the approach target's current depth, so ``X_c`` is continuous; ``F_d`` ramps up over ``ramp_time`` and the path
   parameter starts advancing ``settle_time`` later (the force has risen by then).
 * Orientation: tool z = -normal (normals linearly interpolated and renormalised), tool x as close to the base x axis
   as possible (the head is axisymmetric; the env starts it so). ``orient_to_normal=False`` keeps the tool pointing
@@ -48,6 +55,7 @@ import numpy as np
 from force_envs.control.command import ImpedanceCommand, impedance_action
 from policies.models import quaternion
 from policies.models.serialization import nest, register, unnest
+from policies.models.tare import Tare, noise_threshold, norm_std
 from policies.tasks.polish.data import SurfacePath, path_key, sensed_normal_force
 from policies.tasks.polish.surface_map import SurfaceMap
 
@@ -66,7 +74,9 @@ class PolishState(NamedTuple):
     ``phase`` 0 approach / 1 in contact; ``s`` path parameter (arc length, m); ``integral`` the PI integral part
     ``Ki int dF dt`` (m, into the surface); ``height`` the approach target's height above the path start along
     its normal (m, NaN before the first step); ``t_prev`` last observed time (s, NaN at start); ``t_contact``
-    time of first contact (s, NaN before).
+    time of first contact (s, NaN before); ``t_start`` the episode's first observed time (s, NaN at start);
+    ``tare`` the free-space tare of the sensor-frame wrench (N, N m; module docstring, "Sensing");
+    ``threshold`` the contact threshold on the tared ``F_n`` (N; NaN until the tare is complete).
     """
 
     phase: int
@@ -75,6 +85,9 @@ class PolishState(NamedTuple):
     height: float
     t_prev: float
     t_contact: float
+    t_start: float = float("nan")
+    tare: Tare = Tare()
+    threshold: float = float("nan")
 
 
 def initial_state() -> PolishState:
@@ -109,9 +122,12 @@ class ControllerParams:
         stiffness_normal, stiffness_tangent: N/m, along the surface normal / in the tangent plane.
         stiffness_rot: N m / rad.
         damping_ratio: of the impedance controller.
-        contact_threshold: N; ``F_n`` above it is contact.
+        contact_threshold: N; the tared ``F_n`` above it (or above the tare's noise floor, if higher) is contact.
+        tare_time: s of the start pose's hold the sensor is tared over (module docstring, "Sensing").
+        tare_settle: s at the start of the hold left out of the tare (the reset's transient).
+        noise_factor: ``k``, standard deviations of the tared noise the contact threshold keeps above it.
         approach_speed: m/s along the normal towards the path start.
-        ramp_time: s; ``F_d`` ramps from ``contact_threshold`` to ``F_hat`` after first contact.
+        ramp_time: s; ``F_d`` ramps from the contact threshold to ``F_hat`` after first contact.
         settle_time: s after first contact before the reference starts moving.
         max_offset: m; ``|X_e|`` and ``|integral|`` limit (anti-windup).
         speed_min, speed_max: m/s; limits on the planned speed.
@@ -128,6 +144,9 @@ class ControllerParams:
     stiffness_rot: float = 40.0
     damping_ratio: float = 1.0
     contact_threshold: float = 1.0
+    tare_time: float = 0.2
+    tare_settle: float = 0.1
+    noise_factor: float = 4.0
     approach_speed: float = 0.03
     ramp_time: float = 0.05
     settle_time: float = 0.15
@@ -250,38 +269,57 @@ class PolishPolicy:
         tcp = np.asarray(observation["tcp_pos"], dtype=float)
         plan = self.plan(observation["path_points"], observation["path_normals"])
         path = plan.path
-        s_now = state.s if state.phase == CONTACT else 0.0
-        f_n = sensed_normal_force(observation["wrench"], observation["tcp_quat"], path.normal_at(s_now))
         dt = t - state.t_prev
         if not (np.isfinite(dt) and 0.0 < dt < 0.5):
             dt = p.dt
         phase, s, integral, height, t_contact = state.phase, state.s, state.integral, state.height, state.t_contact
+        t_start = t if not np.isfinite(state.t_start) else state.t_start
+        tare, threshold = state.tare, state.threshold
 
         if phase == APPROACH:
             p0, n0 = path.vertices[0], path.normal_at(0.0)
             if not np.isfinite(height):
                 height = float(np.dot(tcp - p0, n0))
-            if f_n > p.contact_threshold:
+            held = t - t_start
+            if held < p.tare_settle + p.tare_time:  # hold the start pose while the sensor is tared
+                if held >= p.tare_settle:
+                    tare = tare.add(np.asarray(observation["wrench"], dtype=float))
+                return self._action(p0 + height * n0, n0), PolishState(
+                    APPROACH, 0.0, 0.0, height, t, t_contact, t_start, tare, threshold
+                )
+            if not np.isfinite(threshold):
+                floor = noise_threshold(norm_std(tare.std[:3]), tare.count, p.noise_factor)
+                threshold = max(p.contact_threshold, floor)
+            if self._tared_force(observation, tare, n0) > threshold:
                 phase, t_contact = CONTACT, t
                 integral = float(np.clip(-height, -p.max_offset, p.max_offset))
             else:
                 height -= p.approach_speed * dt
-                target = p0 + height * n0
-                return self._action(target, n0), PolishState(APPROACH, 0.0, 0.0, height, t, t_contact)
+                return self._action(p0 + height * n0, n0), PolishState(
+                    APPROACH, 0.0, 0.0, height, t, t_contact, t_start, tare, threshold
+                )
 
         # In contact: move X_d along the path at v_hat once settled, and run the PI of eq. 9.
+        f_n = self._tared_force(observation, tare, path.normal_at(s))
         v_hat, f_d, sigma = plan.at(s)
         if t - t_contact >= p.settle_time:
             s = min(s + v_hat * dt, path.length)
         ramp = min(1.0, (t - t_contact) / p.ramp_time) if p.ramp_time > 0 else 1.0
-        f_d = p.contact_threshold + ramp * (f_d - p.contact_threshold)
+        f_d = threshold + ramp * (f_d - threshold)
         d_f = f_d - f_n  # eq. 9c, S selects the normal axis
         kp = p.kp0 / sigma  # eq. 9b
         integral = float(np.clip(integral + p.ki * d_f * dt, -p.max_offset, p.max_offset))
         x_e = float(np.clip(kp * d_f + integral, -p.max_offset, p.max_offset))
         n = path.normal_at(s)
         target = path.point_at(s) - x_e * n  # eq. 9a: X_c = X_d + X_e, X_e into the surface
-        return self._action(target, n), PolishState(CONTACT, s, integral, height, t, t_contact)
+        return self._action(target, n), PolishState(
+            CONTACT, s, integral, height, t, t_contact, t_start, tare, threshold
+        )
+
+    @staticmethod
+    def _tared_force(observation: Mapping[str, np.ndarray], tare: Tare, normal: np.ndarray) -> float:
+        """``F_n`` (N) along the outward ``normal`` from the tared sensor-frame wrench."""
+        return float(sensed_normal_force(tare.remove(observation["wrench"]), observation["tcp_quat"], normal))
 
     def _action(self, target: np.ndarray, normal: np.ndarray) -> np.ndarray:
         p = self.params
