@@ -118,8 +118,16 @@ class EpisodeLog(gym.Wrapper):
         self._flush()
         obs, info = self.env.reset(seed=seed, options=options)
         kept = {k: v for k, v in (options or {}).items() if v is not None}  # HDF5 attributes cannot hold None
-        self._cur = {"seed": seed, "options": kept or None, "obs": [obs], "act": [], "rew": [], "term": [],
-                     "trunc": [], "info": [info]}
+        self._cur = {
+            "seed": seed,
+            "options": kept or None,
+            "obs": [obs],
+            "act": [],
+            "rew": [],
+            "term": [],
+            "trunc": [],
+            "info": [info],
+        }
         return obs, info
 
     def step(self, action):

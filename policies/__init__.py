@@ -45,4 +45,5 @@ def load(path: str | os.PathLike[str]) -> Any:
         registry.cards()  # imports every task's card, and with it its policy classes
         return serialization.load(path)
 
+
 __all__ = ["TaskPolicy", "label_of", "load", "register", "resolve_path", "rollout", "save"]

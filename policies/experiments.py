@@ -69,9 +69,7 @@ class Context:
         no condition it is the experiment's keywords alone (a new dict)."""
         return {**dict(self.env_kwargs), **dict(task_variant or {}), **keywords}
 
-    def dataset(
-        self, task: str, episodes: int, env_kwargs: Mapping[str, Any] | None = None, **options: Any
-    ) -> Any:
+    def dataset(self, task: str, episodes: int, env_kwargs: Mapping[str, Any] | None = None, **options: Any) -> Any:
         """The ``MinariDataset`` of ``task``'s teacher with these settings, recorded under the run's condition
         (``env_kwargs`` merged by :meth:`variant`, so each condition's recording is cached apart): loaded from
         :attr:`data_root` when an identical recording is cached there, else recorded now (into its own folder,
@@ -115,8 +113,14 @@ class Row:
     extra: dict[str, Any] = field(default_factory=dict)
 
     def as_dict(self) -> dict[str, Any]:
-        return {"label": self.label, "variant": self.variant, "episodes": self.episodes, "ours": self.ours,
-                "paper": self.paper, **self.extra}
+        return {
+            "label": self.label,
+            "variant": self.variant,
+            "episodes": self.episodes,
+            "ours": self.ours,
+            "paper": self.paper,
+            **self.extra,
+        }
 
 
 @dataclass(frozen=True)
@@ -174,11 +178,15 @@ def format_table(experiment: Experiment, rows: Sequence[Row]) -> str:
     cols = [max(len(m), 15) for m in metrics]
     head = f"{'row':{width}s}  " + "  ".join(f"{m:>{c}s}" for m, c in zip(metrics, cols, strict=True))
     sub = f"{'':{width}s}  " + "  ".join(f"{'ours | paper':>{c}s}" for c in cols)
-    lines = [f"{experiment.name}: {experiment.description} ({experiment.source}, seed {experiment.seed_paper})",
-             head, sub]
+    lines = [
+        f"{experiment.name}: {experiment.description} ({experiment.source}, seed {experiment.seed_paper})",
+        head,
+        sub,
+    ]
     for r, name in zip(rows, names, strict=True):
-        cells = [f"{_fmt(r.ours.get(m)) + ' | ' + _fmt(r.paper.get(m)):>{c}s}" for m, c in zip(metrics, cols,
-                                                                                              strict=True)]
+        cells = [
+            f"{_fmt(r.ours.get(m)) + ' | ' + _fmt(r.paper.get(m)):>{c}s}" for m, c in zip(metrics, cols, strict=True)
+        ]
         lines.append(f"{name:{width}s}  " + "  ".join(cells))
     return "\n".join(lines)
 
@@ -194,12 +202,16 @@ def _row_names(rows: Sequence[Row]) -> list[str]:
     return names
 
 
-def _settings_dir(task: str, robot: str, episodes: int, seed: int, env_kwargs: Mapping[str, Any],
-                  options: Mapping[str, Any]) -> str:
+def _settings_dir(
+    task: str, robot: str, episodes: int, seed: int, env_kwargs: Mapping[str, Any], options: Mapping[str, Any]
+) -> str:
     """The cache folder of one recording: its settings and :func:`demos.provenance.recording_key` (the recording
     code and physics versions), hashed."""
-    key = json.dumps({"env_kwargs": dict(env_kwargs), "options": dict(options), "recorded_by": recording_key()},
-                     sort_keys=True, default=str)
+    key = json.dumps(
+        {"env_kwargs": dict(env_kwargs), "options": dict(options), "recorded_by": recording_key()},
+        sort_keys=True,
+        default=str,
+    )
     return f"{task}-{robot}-{episodes}ep-seed{seed}-{hashlib.sha1(key.encode()).hexdigest()[:8]}"
 
 
@@ -234,8 +246,14 @@ def cached_dataset(
             print(f"recording {task} teacher demonstrations ({settings}) into {root}", flush=True)
         run, env, successes = record(task, robot, episodes, seed, env_kwargs, **options)
         try:
-            dataset = write_dataset(env, run, dataset_id, root, description=f"{TEACHERS[task].description}; "
-                                    f"cached by policies.experiments ({settings}, {episodes} demos per setting)")
+            dataset = write_dataset(
+                env,
+                run,
+                dataset_id,
+                root,
+                description=f"{TEACHERS[task].description}; "
+                f"cached by policies.experiments ({settings}, {episodes} demos per setting)",
+            )
         finally:
             env.close()
         if not quiet:

@@ -104,8 +104,13 @@ class RayBackend:
         self._ray = ray
         if not ray.is_initialized():
             root = str(Path(__file__).resolve().parents[1])
-            ray.init(address=address, num_cpus=num_cpus if address is None else None, include_dashboard=False,
-                     log_to_driver=False, runtime_env={"env_vars": {**SINGLE_THREAD, "PYTHONPATH": root}})
+            ray.init(
+                address=address,
+                num_cpus=num_cpus if address is None else None,
+                include_dashboard=False,
+                log_to_driver=False,
+                runtime_env={"env_vars": {**SINGLE_THREAD, "PYTHONPATH": root}},
+            )
 
     def map(self, fn: Callable[..., Any], jobs: Sequence[tuple], desc: str, quiet: bool) -> list[Any]:
         remote = self._ray.remote(fn)
@@ -158,8 +163,10 @@ def _fit(
     from policies.tasks.registry import get_policy
 
     spec = get_policy(task, name)
-    datasets = {d: cached_dataset(Path(data_root), d, robot, episodes, 0, keywords(condition), True, **dict(options))
-                for d in spec.datasets}
+    datasets = {
+        d: cached_dataset(Path(data_root), d, robot, episodes, 0, keywords(condition), True, **dict(options))
+        for d in spec.datasets
+    }
     path = Path(work_dir) / f"{task}_{name}_{condition}.npz"
     return str(policies.save(spec.fit_from(datasets, seed=0), path, label=spec.key))
 
@@ -173,10 +180,25 @@ def _evaluate(
     from policies.tasks.registry import get_policy
 
     spec = get_policy(task, name)
-    ev, _ = evaluate_policy(spec, policies.load(policy_file), episodes, seed * 1000, robot, keywords(condition),
-                            quiet=True, first_episode=seed * episodes)
-    return {"task": task, "policy": name, "condition": condition, "seed": seed, "episodes": episodes,
-            "success_rate": ev.success_rate, "metrics": ev.metrics}
+    ev, _ = evaluate_policy(
+        spec,
+        policies.load(policy_file),
+        episodes,
+        seed * 1000,
+        robot,
+        keywords(condition),
+        quiet=True,
+        first_episode=seed * episodes,
+    )
+    return {
+        "task": task,
+        "policy": name,
+        "condition": condition,
+        "seed": seed,
+        "episodes": episodes,
+        "success_rate": ev.success_rate,
+        "metrics": ev.metrics,
+    }
 
 
 def run_sweep(sweep: Sweep, backend: Backend, quiet: bool = False) -> list[dict[str, Any]]:
@@ -196,8 +218,9 @@ def run_sweep(sweep: Sweep, backend: Backend, quiet: bool = False) -> list[dict[
         specs = policies_of(task)
         names = list(specs) if sweep.policies is None else [n for n in sweep.policies if n in specs]
         if not names:
-            raise ValueError(f"task {task!r} has none of the policies {list(sweep.policies or [])}; "
-                             f"registered: {sorted(specs)}")
+            raise ValueError(
+                f"task {task!r} has none of the policies {list(sweep.policies or [])}; registered: {sorted(specs)}"
+            )
         pairs += [specs[n] for n in names]
     sizes = {}
     for spec in pairs:
@@ -208,15 +231,19 @@ def run_sweep(sweep: Sweep, backend: Backend, quiet: bool = False) -> list[dict[
     data, work = str(sweep.data_root), str(sweep.work_dir)
     sweep.work_dir.mkdir(parents=True, exist_ok=True)
     datasets = sorted({(d, *sizes[(t, d)]) for t, d in sizes})
-    backend.map(_record, [(data, d, sweep.robot, n, o, c) for d, n, o in datasets for c in conditions], "record",
-                quiet)
+    backend.map(_record, [(data, d, sweep.robot, n, o, c) for d, n, o in datasets for c in conditions], "record", quiet)
     fits = [(s, c) for s in pairs for c in conditions]
     files = backend.map(
-        _fit, [(data, work, s.task, s.name, sweep.robot, *sizes[(s.task, s.datasets[0])], c) for s, c in fits], "fit",
+        _fit,
+        [(data, work, s.task, s.name, sweep.robot, *sizes[(s.task, s.datasets[0])], c) for s, c in fits],
+        "fit",
         quiet,
     )
-    cells = [(f, s.task, s.name, c, seed, sweep.episodes, sweep.robot) for f, (s, c) in zip(files, fits, strict=True)
-             for seed in range(sweep.seeds)]
+    cells = [
+        (f, s.task, s.name, c, seed, sweep.episodes, sweep.robot)
+        for f, (s, c) in zip(files, fits, strict=True)
+        for seed in range(sweep.seeds)
+    ]
     return backend.map(_evaluate, cells, "evaluate", quiet)
 
 
@@ -233,6 +260,8 @@ def markdown_table(cells: Sequence[dict[str, Any]]) -> str:
     for c in cells:
         main = card(c["task"]).main_metrics(c["metrics"])
         values = [f"{main[k]:.4g}" if k in main else "-" for k in keys]
-        rows.append(f"| {c['task']} | {c['policy']} | {c.get('condition', 'ideal')} | {c['seed']} | {c['episodes']} | "
-                    f"{c['success_rate']:.3f} | " + " | ".join(values) + " |")
+        rows.append(
+            f"| {c['task']} | {c['policy']} | {c.get('condition', 'ideal')} | {c['seed']} | {c['episodes']} | "
+            f"{c['success_rate']:.3f} | " + " | ".join(values) + " |"
+        )
     return "\n".join([head, rule, *rows]) + "\n"

@@ -170,7 +170,12 @@ def task_rows(context: Context, card: TaskCard, condition_name: str, episodes: i
             policy = spec.fit_from(datasets, seed=context.seed)
             fits.append((identity, policy))
         evaluation, _ = evaluate_policy(
-            evaluation_spec(card, spec, datasets), policy, episodes, seed, context.robot, run.variant(),
+            evaluation_spec(card, spec, datasets),
+            policy,
+            episodes,
+            seed,
+            context.robot,
+            run.variant(),
             quiet=context.quiet,
         )
         rows.append(_row(card, spec.name, condition_name, evaluation, episodes))
@@ -193,8 +198,10 @@ def run_robustness(
     from policies.tasks.registry import card, cards
 
     if context.env_kwargs:
-        raise ValueError(f"robustness runs its own sensing conditions ({', '.join(CONDITIONS)}); "
-                         f"it takes no other (got {dict(context.env_kwargs)})")
+        raise ValueError(
+            f"robustness runs its own sensing conditions ({', '.join(CONDITIONS)}); "
+            f"it takes no other (got {dict(context.env_kwargs)})"
+        )
     keys = tuple(tasks) if tasks is not None else (QUICK_TASKS if context.quick else tuple(cards()))
     names = tuple(conditions) if conditions is not None else tuple(CONDITIONS)
     for name in names:

@@ -11,8 +11,9 @@ class KeyLog(Mapping):
     """A read-only view of ``obs`` that adds every key read to ``seen`` and, with ``allowed``, fails the test on a
     key outside it. A key missing from ``obs`` (e.g. a ``priv_*`` key removed from it) is logged, then raises."""
 
-    def __init__(self, obs: Mapping[str, np.ndarray], seen: set[str] | None = None,
-                 allowed: Collection[str] | None = None) -> None:
+    def __init__(
+        self, obs: Mapping[str, np.ndarray], seen: set[str] | None = None, allowed: Collection[str] | None = None
+    ) -> None:
         self._obs, self._allowed = obs, allowed
         self.seen: set[str] = set() if seen is None else seen
 

@@ -18,8 +18,12 @@ def _indices(index: slice | int) -> list[int]:
 def _command() -> ImpedanceCommand:
     """A command whose every field differs from its default and from the others."""
     return ImpedanceCommand(
-        pos=[0.4, -0.1, 0.25], quat=[0.0, 0.6, 0.8, 0.0], stiffness_pos=[800.0, 900.0, 3000.0],
-        stiffness_frame=[0.5, 0.5, 0.5, 0.5], stiffness_rot=[20.0, 25.0, 35.0], damping_ratio=0.7,
+        pos=[0.4, -0.1, 0.25],
+        quat=[0.0, 0.6, 0.8, 0.0],
+        stiffness_pos=[800.0, 900.0, 3000.0],
+        stiffness_frame=[0.5, 0.5, 0.5, 0.5],
+        stiffness_rot=[20.0, 25.0, 35.0],
+        damping_ratio=0.7,
         wrench=[1.0, -2.0, -8.0, 0.1, -0.2, 0.3],
     )
 

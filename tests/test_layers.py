@@ -82,8 +82,16 @@ def test_no_module_imports_a_higher_layer():
 
 @pytest.mark.parametrize(
     ("module", "expected"),
-    [("force_envs.sim.tool", 1), ("force_envs.control.command", 2), ("force_envs.env", 3), ("force_envs", 3),
-     ("force_envs.cli.bench", 6), ("demos.recorder", 4), ("policies.rl.residual", 5), ("numpy", None)],
+    [
+        ("force_envs.sim.tool", 1),
+        ("force_envs.control.command", 2),
+        ("force_envs.env", 3),
+        ("force_envs", 3),
+        ("force_envs.cli.bench", 6),
+        ("demos.recorder", 4),
+        ("policies.rl.residual", 5),
+        ("numpy", None),
+    ],
 )
 def test_modules_map_to_their_layers(module, expected):
     assert layer(module) == expected

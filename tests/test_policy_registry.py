@@ -24,14 +24,19 @@ def data_root(shared_datasets):
 
 @pytest.mark.parametrize("spec", all_policies(), ids=lambda s: s.key)
 def test_registered_policy_acts_on_public_observations_only(spec, data_root, tmp_path):
-    datasets = {d: cached_dataset(data_root, d, "floating", spec.quick_episodes, 0, None, True,
-                                  **dict(spec.quick_teacher_options)) for d in spec.datasets}
+    datasets = {
+        d: cached_dataset(
+            data_root, d, "floating", spec.quick_episodes, 0, None, True, **dict(spec.quick_teacher_options)
+        )
+        for d in spec.datasets
+    }
     policy = spec.fit_from(datasets, seed=0)
     assert isinstance(policy, TaskPolicy)
     assert policy.control == spec.control and policy.control_hz == pytest.approx(spec.control_hz, rel=1e-9)
     # A wrapped env with privileged state on: the policy gets only the guarded public view, never the env.
-    env = gym.wrappers.RecordEpisodeStatistics(gym.make(spec.task_env_id, privileged=True,
-                                                        **spec.gym_kwargs("floating")))
+    env = gym.wrappers.RecordEpisodeStatistics(
+        gym.make(spec.task_env_id, privileged=True, **spec.gym_kwargs("floating"))
+    )
     options = spec.reset_options(0) if spec.reset_options is not None else None
     obs, _ = env.reset(seed=3, options=options)
     assert any(k.startswith("priv_") for k in obs), "the env should expose privileged keys in this test"

@@ -79,4 +79,3 @@ def test_relative_dataset_root(tmp_path, monkeypatch):
     run, env, _ = record_polish_demos("floating", [0.0], 1, seed=4)
     ds = write_dataset(env, run, DATASET, "rel/datasets", description="test")
     assert ds.total_episodes == 1 and load_dataset(DATASET, "rel/datasets").total_episodes == 1
-

@@ -138,8 +138,11 @@ class _Spy:
 
 
 def test_nothing_privileged_reaches_the_agent_or_the_base(button_demos, button_base):
-    kwargs = {**agent_env_kwargs(button_demos, "impedance", button_base.control_hz), "privileged": True,
-              "max_episode_seconds": 0.5}
+    kwargs = {
+        **agent_env_kwargs(button_demos, "impedance", button_base.control_hz),
+        "privileged": True,
+        "max_episode_seconds": 0.5,
+    }
     spy = _Spy(button_base)
     env = ResidualWrapper(gym.make(BUTTON.spec.task_env_id, **kwargs), spy)
     assert not any(k.startswith("priv_") for k in env.observation_space.spaces)
@@ -158,8 +161,13 @@ def test_symmetric_sampling_draws_half_of_each_batch_from_the_demos():
     act_space = gym.spaces.Box(-1, 1, (1,))
     buffer = SymmetricReplayBuffer(200, obs_space, act_space, device="cpu", demo_size=50)
     one = {"x": np.zeros((1, 2), np.float32)}
-    demos = {"obs": {"x": np.zeros((20, 2))}, "next_obs": {"x": np.zeros((20, 2))},
-             "actions": np.zeros((20, 1)), "rewards": np.ones(20), "dones": np.zeros(20, bool)}
+    demos = {
+        "obs": {"x": np.zeros((20, 2))},
+        "next_obs": {"x": np.zeros((20, 2))},
+        "actions": np.zeros((20, 1)),
+        "rewards": np.ones(20),
+        "dones": np.zeros(20, bool),
+    }
     assert buffer.add_demos(demos) == 20
     assert float(buffer.sample(16).rewards.sum()) == 16  # no experience yet: all from the demos
     for _ in range(100):
@@ -175,8 +183,9 @@ def test_behaviour_cloning_fits_the_demo_actions(button_demos):
     env = gym.make(BUTTON.spec.task_env_id, **agent_env_kwargs(button_demos, "delta_pose"))
     replay = replay_demos(env, button_demos, "delta_pose")
     model = sb3.SAC("MultiInputPolicy", env, seed=0, buffer_size=100, policy_kwargs={"net_arch": [32, 32]})
-    losses = behaviour_clone(model, replay.transitions["obs"], replay.transitions["actions"], gradient_steps=150,
-                             log_std=-2.0)
+    losses = behaviour_clone(
+        model, replay.transitions["obs"], replay.transitions["actions"], gradient_steps=150, log_std=-2.0
+    )
     assert losses[-1] < 0.5 * losses[0]
     assert np.allclose(model.actor.log_std.bias.detach().numpy(), -2.0)
 
@@ -201,14 +210,19 @@ def test_bc_warm_start_trains_from_replayed_demos(button_demos):
     from policies.rl.training import SACSettings, train_agent
 
     settings = SACSettings(bc_gradient_steps=300, burn_in_steps=20)
-    out = train_agent(BUTTON, "bc", button_demos, steps=60, seed=0, eval_every=30, eval_episodes=1,
-                      settings=settings, quiet=True).to_json()
+    out = train_agent(
+        BUTTON, "bc", button_demos, steps=60, seed=0, eval_every=30, eval_episodes=1, settings=settings, quiet=True
+    ).to_json()
     assert {"task", "method", "seed", "steps", "agent_hz", "wall_s", "curve", "final"} <= set(out)
     assert [r["env_steps"] for r in out["curve"]] == [0, 30, 60]
     measured = ["success_rate", *BUTTON.metrics]
     assert list(BUTTON.metrics)[0] == "rmse_force_n"  # the Button's main metric: seed 003 Table II's force RMSE
-    assert set(out["curve"][0]) == {"env_steps", "train_success_rate", *measured,
-                                    *(f"validation_{k}" for k in measured)}
+    assert set(out["curve"][0]) == {
+        "env_steps",
+        "train_success_rate",
+        *measured,
+        *(f"validation_{k}" for k in measured),
+    }
     # final: the test-episode evaluation of the validation-best model; final_last: the last model's
     picked = next(r for r in out["curve"] if r["env_steps"] == out["details"]["selected_env_steps"])
     assert out["final"] == {k: picked[k] for k in measured}
@@ -222,8 +236,25 @@ def test_train_cli_writes_the_contract_and_refuses_to_overwrite(button_demos, da
 
     root = next(p for p in data_root.iterdir() if p.is_dir() and p.name.startswith("button-floating-2ep-"))
     out = tmp_path / "r.json"
-    argv = ["--task", "button", "--method", "scratch", "--data", str(root), "--steps", "40", "--eval-every", "40",
-            "--eval-episodes", "1", "--quiet", "--json", str(out), "--out", str(tmp_path / "ckpt")]
+    argv = [
+        "--task",
+        "button",
+        "--method",
+        "scratch",
+        "--data",
+        str(root),
+        "--steps",
+        "40",
+        "--eval-every",
+        "40",
+        "--eval-episodes",
+        "1",
+        "--quiet",
+        "--json",
+        str(out),
+        "--out",
+        str(tmp_path / "ckpt"),
+    ]
     train.main(argv)
     data = json.loads(out.read_text())
     assert data["method"] == "scratch" and data["agent_hz"] == 25.0 and len(data["curve"]) == 2
@@ -232,8 +263,9 @@ def test_train_cli_writes_the_contract_and_refuses_to_overwrite(button_demos, da
         train.main(argv)
 
 
-def test_rl_compare_runs_methods_beside_the_lfd_policy_and_the_teacher_and_resumes(button_demos, data_root,
-                                                                                   tmp_path, monkeypatch):
+def test_rl_compare_runs_methods_beside_the_lfd_policy_and_the_teacher_and_resumes(
+    button_demos, data_root, tmp_path, monkeypatch
+):
     from force_envs.cli import rl_compare
     from policies.rl import compare
 
@@ -241,10 +273,36 @@ def test_rl_compare_runs_methods_beside_the_lfd_policy_and_the_teacher_and_resum
     train = compare._train
     monkeypatch.setattr(compare, "_train", lambda c, m, s, base: trained.append((m, s)) or train(c, m, s, base))
     out = tmp_path / "c.json"
-    argv = ["--task", "button", "--methods", "scratch", "residual", "--seeds", "1", "--steps", "30",
-            "--eval-every", "30", "--eval-episodes", "1", "--demos", "2", "--robot", "floating", "--data",
-            str(data_root), "--out", str(tmp_path / "runs"), "--workers", "1", "--quiet", "--json", str(out),
-            "--plots", str(tmp_path)]
+    argv = [
+        "--task",
+        "button",
+        "--methods",
+        "scratch",
+        "residual",
+        "--seeds",
+        "1",
+        "--steps",
+        "30",
+        "--eval-every",
+        "30",
+        "--eval-episodes",
+        "1",
+        "--demos",
+        "2",
+        "--robot",
+        "floating",
+        "--data",
+        str(data_root),
+        "--out",
+        str(tmp_path / "runs"),
+        "--workers",
+        "1",
+        "--quiet",
+        "--json",
+        str(out),
+        "--plots",
+        str(tmp_path),
+    ]
     rl_compare.main(argv)
     data = json.loads(out.read_text())
     assert {"task", "runs", "lfd", "teacher"} <= set(data)

@@ -21,31 +21,61 @@ SUCCESS = {
 }
 #: task -> main metric (its card's first), the metric as a function of success and seed, the lfd and teacher lines
 TASKS = {
-    "peg_in_hole": ("completion_time_s", lambda p, seed: 30.0 - 15.0 * p + seed,
-                    {"policy": "peg_in_hole/C", "success_rate": 0.6, "completion_time_s": 18.0},
-                    {"success_rate": 1.0, "completion_time_s": 12.0}),
-    "iron": ("pressed_fraction", lambda p, seed: 0.1 + 0.7 * p + 0.02 * seed,
-             {"policy": "iron/position_force", "success_rate": 0.8, "pressed_fraction": 0.6},
-             {"success_rate": 1.0, "pressed_fraction": 0.9}),
+    "peg_in_hole": (
+        "completion_time_s",
+        lambda p, seed: 30.0 - 15.0 * p + seed,
+        {"policy": "peg_in_hole/C", "success_rate": 0.6, "completion_time_s": 18.0},
+        {"success_rate": 1.0, "completion_time_s": 12.0},
+    ),
+    "iron": (
+        "pressed_fraction",
+        lambda p, seed: 0.1 + 0.7 * p + 0.02 * seed,
+        {"policy": "iron/position_force", "success_rate": 0.8, "pressed_fraction": 0.6},
+        {"success_rate": 1.0, "pressed_fraction": 0.9},
+    ),
 }
 
 
 def run(task: str, method: str, seed: int, demos: int | None = None) -> dict:
     """A train.py object whose learning curve follows SUCCESS."""
     metric, value, _, _ = TASKS[task]
-    curve = [{"env_steps": s, "success_rate": p, metric: value(p, seed), "train_success_rate": None,
-              "validation_success_rate": p, f"validation_{metric}": value(p, seed)}
-             for s, p in zip(STEPS, SUCCESS[method][seed], strict=True)]
+    curve = [
+        {
+            "env_steps": s,
+            "success_rate": p,
+            metric: value(p, seed),
+            "train_success_rate": None,
+            "validation_success_rate": p,
+            f"validation_{metric}": value(p, seed),
+        }
+        for s, p in zip(STEPS, SUCCESS[method][seed], strict=True)
+    ]
     details = {"robot": "jaco", "selected_env_steps": BUDGET, **({} if demos is None else {"demos": demos})}
-    return {"task": task, "method": method, "seed": seed, "steps": BUDGET, "agent_hz": 25.0, "wall_s": 1.0,
-            "curve": curve, "final": {k: curve[-1][k] for k in ("success_rate", metric)}, "details": details}
+    return {
+        "task": task,
+        "method": method,
+        "seed": seed,
+        "steps": BUDGET,
+        "agent_hz": 25.0,
+        "wall_s": 1.0,
+        "curve": curve,
+        "final": {k: curve[-1][k] for k in ("success_rate", metric)},
+        "details": details,
+    }
 
 
 def compare_file(folder: Path, task: str, methods=tuple(SUCCESS), **changes) -> Path:
     """One task's rl-compare JSON with 3 seeds of each of ``methods``; ``changes`` replace top-level keys."""
     _, _, lfd, teacher = TASKS[task]
-    data = {"task": task, "runs": [run(task, m, s) for m in methods for s in range(3)], "lfd": lfd,
-            "teacher": teacher, "summary": [], "wall_s": 1.0, **changes}
+    data = {
+        "task": task,
+        "runs": [run(task, m, s) for m in methods for s in range(3)],
+        "lfd": lfd,
+        "teacher": teacher,
+        "summary": [],
+        "wall_s": 1.0,
+        **changes,
+    }
     path = folder / f"rl_{task}.json"
     path.write_text(json.dumps(data))
     return path
@@ -58,8 +88,19 @@ def outputs(tmp_path_factory) -> Path:
     (root / "in").mkdir()
     for task in TASKS:
         compare_file(root / "in", task)
-    rl_report.main([str(root / "in"), "--json", str(root / "report.json"), "--markdown", str(root / "report.md"),
-                    "--plots", str(root / "plots"), "--resamples", "300"])
+    rl_report.main(
+        [
+            str(root / "in"),
+            "--json",
+            str(root / "report.json"),
+            "--markdown",
+            str(root / "report.md"),
+            "--plots",
+            str(root / "plots"),
+            "--resamples",
+            "300",
+        ]
+    )
     return root
 
 
@@ -77,8 +118,13 @@ def test_the_json_has_exactly_the_contract_keys(outputs):
             assert m["seeds"] == 3 and m["demos"] is None
             assert [p["env_steps"] for p in m["curve"]] == list(STEPS)
             for point in m["curve"]:
-                assert set(point) == {"env_steps", "success_rate_mean", "success_rate_ci", f"{metric}_mean",
-                                      f"{metric}_ci"}
+                assert set(point) == {
+                    "env_steps",
+                    "success_rate_mean",
+                    "success_rate_ci",
+                    f"{metric}_mean",
+                    f"{metric}_ci",
+                }
     assert [a["method"] for a in report["aggregate"]] == [*SUCCESS, "lfd"]
     for entry in report["aggregate"]:
         assert set(entry) == {"method", "iqm", "iqm_ci", "mean", "mean_ci", "p_beats_scratch", "p_beats_lfd"}
@@ -160,8 +206,10 @@ def test_the_same_seed_gives_the_same_report(tmp_path):
 def test_missing_methods_and_an_undefined_scale(tmp_path):
     # iron without bc; peg_in_hole's teacher takes no more time than scratch's mean: no scale, not aggregated
     peg_scratch = sum(run("peg_in_hole", "scratch", s)["final"]["completion_time_s"] for s in range(3)) / 3
-    files = [compare_file(tmp_path, "peg_in_hole", teacher={"success_rate": 1.0, "completion_time_s": peg_scratch}),
-             compare_file(tmp_path, "iron", methods=("scratch", "residual"))]
+    files = [
+        compare_file(tmp_path, "peg_in_hole", teacher={"success_rate": 1.0, "completion_time_s": peg_scratch}),
+        compare_file(tmp_path, "iron", methods=("scratch", "residual")),
+    ]
     report = build_report(load_results(files), n_resamples=100)
     text = markdown(report)
     assert "| iron | pressed_fraction (higher is better) | bc | - | - |" in text
@@ -178,7 +226,11 @@ def test_demos_counts_are_methods_of_their_own(tmp_path):
     path.write_text(json.dumps(data))
     report = build_report(load_results([path]), n_resamples=100)
     assert [(m["method"], m["demos"]) for m in report.contract["tasks"][0]["methods"]] == [
-        ("scratch", None), ("bc", None), ("residual", None), ("bc", 10)]
+        ("scratch", None),
+        ("bc", None),
+        ("residual", None),
+        ("bc", 10),
+    ]
     assert [a["method"] for a in report.contract["aggregate"]] == ["scratch", "bc", "residual", "bc@10", "lfd"]
 
 

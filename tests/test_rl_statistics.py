@@ -85,8 +85,9 @@ def test_probability_of_improvement_is_mann_whitney_u_over_n_m_per_task():
 
 
 def test_performance_profile_is_the_task_averaged_fraction_above_tau():
-    p = st.performance_profile({"a": [1.0, 2.0, 3.0], "b": [5.0, 6.0]}, [0.0, 1.5, 2.5, 5.5, 7.0],
-                               n_resamples=300, rng=0)
+    p = st.performance_profile(
+        {"a": [1.0, 2.0, 3.0], "b": [5.0, 6.0]}, [0.0, 1.5, 2.5, 5.5, 7.0], n_resamples=300, rng=0
+    )
     np.testing.assert_allclose(p.fraction.value, [1.0, (2 / 3 + 1) / 2, (1 / 3 + 1) / 2, 0.25, 0.0])
     assert np.all(np.diff(p.fraction.value) <= 0)
     assert np.all(p.fraction.low <= p.fraction.value) and np.all(p.fraction.value <= p.fraction.high)
@@ -103,17 +104,20 @@ def test_curve_band_per_point_across_seeds():
     np.testing.assert_allclose([one.value, one.low, one.high], [[0.7, 0.1]] * 3)
 
 
-@pytest.mark.parametrize("call, match", [
-    (lambda: st.aggregate({}, "iqm"), "no tasks"),
-    (lambda: st.aggregate({"a": []}, "iqm"), "'a'.*non-empty"),
-    (lambda: st.aggregate({"a": [1.0, np.nan]}, "mean"), "'a'.*finite"),
-    (lambda: st.aggregate({"a": [1.0, 2.0]}, "median"), "statistic must be"),
-    (lambda: st.aggregate({"a": [1.0, 2.0]}, "mean", confidence=1.0), "confidence"),
-    (lambda: st.aggregate({"a": [1.0, 2.0]}, "mean", n_resamples=0), "n_resamples"),
-    (lambda: st.probability_of_improvement({"a": [1.0]}, {"b": [1.0]}), "same tasks"),
-    (lambda: st.performance_profile({"a": [1.0]}, []), "taus"),
-    (lambda: st.curve_band([1.0, 2.0]), r"\(runs, curve points\)"),
-])
+@pytest.mark.parametrize(
+    "call, match",
+    [
+        (lambda: st.aggregate({}, "iqm"), "no tasks"),
+        (lambda: st.aggregate({"a": []}, "iqm"), "'a'.*non-empty"),
+        (lambda: st.aggregate({"a": [1.0, np.nan]}, "mean"), "'a'.*finite"),
+        (lambda: st.aggregate({"a": [1.0, 2.0]}, "median"), "statistic must be"),
+        (lambda: st.aggregate({"a": [1.0, 2.0]}, "mean", confidence=1.0), "confidence"),
+        (lambda: st.aggregate({"a": [1.0, 2.0]}, "mean", n_resamples=0), "n_resamples"),
+        (lambda: st.probability_of_improvement({"a": [1.0]}, {"b": [1.0]}), "same tasks"),
+        (lambda: st.performance_profile({"a": [1.0]}, []), "taus"),
+        (lambda: st.curve_band([1.0, 2.0]), r"\(runs, curve points\)"),
+    ],
+)
 def test_degenerate_inputs_give_clear_errors(call, match):
     with pytest.raises(ValueError, match=match):
         call()

@@ -32,8 +32,14 @@ def test_zero_penalty_is_sb3_sac_update_for_update():
     """Same seed, same env, 80 steps of which 60 with an update (automatic entropy, two gradient steps every
     other step): every parameter of the policy (actor, critics, targets) and the entropy coefficient equal SB3's
     SAC's bit for bit."""
-    kwargs = {"seed": 3, "learning_starts": 20, "batch_size": 32, "train_freq": 2, "gradient_steps": 2,
-              "policy_kwargs": {"net_arch": [32, 32]}}
+    kwargs = {
+        "seed": 3,
+        "learning_starts": 20,
+        "batch_size": 32,
+        "train_freq": 2,
+        "gradient_steps": 2,
+        "policy_kwargs": {"net_arch": [32, 32]},
+    }
     stock = sb3.SAC("MlpPolicy", gym.make("Pendulum-v1"), **kwargs).learn(80)
     ours = RegularizedSAC("MlpPolicy", gym.make("Pendulum-v1"), deviation_penalty=0.0, **kwargs).learn(80)
     assert ours._n_updates == stock._n_updates == 60
@@ -51,8 +57,16 @@ def _residual_agent(penalty: float) -> RegularizedSAC:
     whose reward is mostly what the base earns (1 per step) plus a small gain from the residual (0.1 a): as for a
     residual on a working base, |Q| is large against dQ/da, and the young critic's slope in a is mostly its error."""
     env = gym.make("Pendulum-v1")
-    model = RegularizedSAC("MlpPolicy", env, seed=0, learning_starts=0, batch_size=64, ent_coef=0.001,
-                           deviation_penalty=penalty, policy_kwargs={"net_arch": [32, 32]})
+    model = RegularizedSAC(
+        "MlpPolicy",
+        env,
+        seed=0,
+        learning_starts=0,
+        batch_size=64,
+        ent_coef=0.001,
+        deviation_penalty=penalty,
+        policy_kwargs={"net_arch": [32, 32]},
+    )
     zero_mean_output(model)
     set_log_std(model, -2.0)
     model.set_logger(Logger(folder=None, output_formats=[]))
@@ -79,4 +93,3 @@ def test_deviation_penalty_keeps_the_residual_smaller():
         assert (logged > 0.0) == (beta > 0.0)
     assert magnitudes[0.0] > 0.1  # the critic did pull the unpenalised actor away from zero
     assert magnitudes[0.4] < 0.1 * magnitudes[0.0]
-

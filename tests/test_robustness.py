@@ -58,8 +58,21 @@ def test_wilson_interval_matches_the_closed_form_and_scipy():
 
 def test_a_condition_reaches_the_recording_and_every_evaluation_env(data_root, tmp_path, made):
     out = tmp_path / "r.json"
-    reproduce.main(["door_handle_table1", "--quick", "--robot", "floating", "--ft-noise", "paper", "--data",
-                    str(data_root), "--quiet", "--json", str(out)])
+    reproduce.main(
+        [
+            "door_handle_table1",
+            "--quick",
+            "--robot",
+            "floating",
+            "--ft-noise",
+            "paper",
+            "--data",
+            str(data_root),
+            "--quiet",
+            "--json",
+            str(out),
+        ]
+    )
     kinds = {kw.get("control") for _, kw in made}
     assert {"kinesthetic", "impedance"} <= kinds  # the teacher's recording and the policy's evaluation envs
     assert made and all(kw.get("ft_noise") == "paper" for _, kw in made), made
@@ -90,13 +103,18 @@ def test_every_experiment_passes_its_env_keywords_through_the_context():
     """Each ``gym.make``, ``evaluate_policy``, ``evaluate_teacher`` and teacher ``record`` call of an experiment gets
     its keywords from ``Context.variant`` (directly, through a local name bound to it, or as a parameter handed in
     by a checked caller, e.g. a teacher callback's ``env_kwargs``); none records around ``Context.dataset``."""
-    files = [*ROOT.glob("policies/tasks/**/experiments.py"), *ROOT.glob("policies/skills/*/reproduction.py"),
-             ROOT / "policies/robustness.py"]
+    files = [
+        *ROOT.glob("policies/tasks/**/experiments.py"),
+        *ROOT.glob("policies/skills/*/reproduction.py"),
+        ROOT / "policies/robustness.py",
+    ]
     targets = {"make", "evaluate_policy", "evaluate_teacher", "record", "record_polish_demos"}
 
     def uses_variant(node: ast.AST) -> bool:
-        return any(isinstance(n, ast.Call) and isinstance(n.func, ast.Attribute) and n.func.attr == "variant"
-                   for n in ast.walk(node))
+        return any(
+            isinstance(n, ast.Call) and isinstance(n.func, ast.Attribute) and n.func.attr == "variant"
+            for n in ast.walk(node)
+        )
 
     functions = (ast.FunctionDef, ast.Lambda)
 
@@ -114,8 +132,13 @@ def test_every_experiment_passes_its_env_keywords_through_the_context():
         tree = ast.parse(path.read_text())
         for fn in [n for n in ast.walk(tree) if isinstance(n, functions)]:
             params = {a.arg for a in [*fn.args.args, *fn.args.kwonlyargs]}
-            bound = {t.id for n in own_nodes(fn) if isinstance(n, ast.Assign) and uses_variant(n.value)
-                     for t in n.targets if isinstance(t, ast.Name)}
+            bound = {
+                t.id
+                for n in own_nodes(fn)
+                if isinstance(n, ast.Assign) and uses_variant(n.value)
+                for t in n.targets
+                if isinstance(t, ast.Name)
+            }
             for call in [n for n in own_nodes(fn) if isinstance(n, ast.Call)]:
                 name = getattr(call.func, "attr", getattr(call.func, "id", None))
                 assert name != "cached_dataset", f"{path}: record through Context.dataset"
@@ -150,18 +173,21 @@ def test_robustness_rows_follow_the_contract(data_root):
     assert experiments()["robustness"] is ROBUSTNESS
     assert card("peg_in_hole").main_policies == ("A", "B", "C", "D")
     assert card("button").main_policies == ("condition_3", "condition_4a", "condition_4b")
-    assert all(c.main_policies == (c.policies[0].name,) for k, c in cards().items() if k not in ("peg_in_hole",
-                                                                                                  "button"))
+    assert all(
+        c.main_policies == (c.policies[0].name,) for k, c in cards().items() if k not in ("peg_in_hole", "button")
+    )
     with pytest.raises(ValueError, match="own sensing conditions"):
         run_robustness(Context(quick=True, data_root=data_root, env_kwargs=PAPER))
 
 
 def test_the_matrix_has_a_condition_axis(data_root, tmp_path, made):
-    sweep = Sweep((TASK,), ("hsmm",), 1, 1, "floating", data_root, tmp_path, quick=True,
-                  conditions=("ideal", "paper_sensor"))
+    sweep = Sweep(
+        (TASK,), ("hsmm",), 1, 1, "floating", data_root, tmp_path, quick=True, conditions=("ideal", "paper_sensor")
+    )
     cells = run_sweep(sweep, LocalBackend(1), quiet=True)
     assert [(c["task"], c["policy"], c["condition"], c["seed"]) for c in cells] == [
-        (TASK, "hsmm", "ideal", 0), (TASK, "hsmm", "paper_sensor", 0)
+        (TASK, "hsmm", "ideal", 0),
+        (TASK, "hsmm", "paper_sensor", 0),
     ]
     assert cells[0]["metrics"] != cells[1]["metrics"]
     evaluated = [kw for _, kw in made if kw.get("control") == "impedance"]

@@ -19,8 +19,16 @@ from demos.teaching import TeacherInfo, at_least, teacher_env
 
 #: The registry's keys in their order (the fingerprint report and fingerprints.json keep it).
 ORDER = [
-    "polish", "peg_in_hole", "button", "door_push_bar", "door_push_bar_positional", "door_lever_handle", "iron",
-    "iron_positional", "glue", "box_pick",
+    "polish",
+    "peg_in_hole",
+    "button",
+    "door_push_bar",
+    "door_push_bar_positional",
+    "door_lever_handle",
+    "iron",
+    "iron_positional",
+    "glue",
+    "box_pick",
 ]
 
 

@@ -24,8 +24,13 @@ def policy_task(value: str) -> str:
 
 def task_argument(parser: argparse.ArgumentParser, default: str | None = "polish") -> None:
     """Add ``--task`` (a key of ``demos.teachers.TEACHERS`` with registered policies)."""
-    parser.add_argument("--task", type=policy_task, default=default, required=default is None,
-                        help="task with registered policies (a key of demos.teachers.TEACHERS), e.g. polish")
+    parser.add_argument(
+        "--task",
+        type=policy_task,
+        default=default,
+        required=default is None,
+        help="task with registered policies (a key of demos.teachers.TEACHERS), e.g. polish",
+    )
 
 
 def _json_object(text: str) -> dict[str, Any]:
@@ -40,8 +45,12 @@ def _json_object(text: str) -> dict[str, Any]:
 
 def env_kwargs_argument(parser: argparse.ArgumentParser) -> None:
     """Add ``--env-kwargs JSON`` (extra ``gym.make`` keywords: a task variant)."""
-    parser.add_argument("--env-kwargs", type=_json_object, default={},
-                        help='JSON object of extra gym.make keywords (a variant), e.g. \'{"button_offset": 0.02}\'')
+    parser.add_argument(
+        "--env-kwargs",
+        type=_json_object,
+        default={},
+        help="JSON object of extra gym.make keywords (a variant), e.g. '{\"button_offset\": 0.02}'",
+    )
 
 
 class EpisodeProgress(gym.Wrapper):

@@ -35,8 +35,9 @@ def resolve_spec(task: str, policy_file: str) -> PolicySpec:
 
 
 def parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="force-envs evaluate", description=__doc__,
-                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = argparse.ArgumentParser(
+        prog="force-envs evaluate", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     task_argument(p)
     p.add_argument("--policy", required=True, help="policy file written by `force-envs fit --out` (.npz optional)")
     p.add_argument("--episodes", type=int, default=6, help="seeded episodes to run (>= 1)")
@@ -59,14 +60,21 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     policy = policies.load(args.policy)
     ev, _ = evaluate_policy(spec, policy, args.episodes, args.seed, args.robot, args.env_kwargs, quiet=args.quiet)
     out: dict[str, Any] = {
-        "task": spec.task, "policy": spec.name, "episodes": args.episodes, "seed": args.seed,
-        "success_rate": ev.success_rate, "metrics": ev.metrics, "per_episode": ev.per_episode,
+        "task": spec.task,
+        "policy": spec.name,
+        "episodes": args.episodes,
+        "seed": args.seed,
+        "success_rate": ev.success_rate,
+        "metrics": ev.metrics,
+        "per_episode": ev.per_episode,
     }
     if not args.no_teacher:
         out["teacher"] = evaluate_teacher(spec, args.episodes, args.seed, args.robot, args.env_kwargs).summary()
-    print(f"{spec.key} on {args.episodes} episodes (seed {args.seed}, {args.robot}): success "
-          f"{100 * ev.success_rate:.0f} %" + ("" if args.no_teacher else
-                                             f"   teacher {100 * out['teacher']['success_rate']:.0f} %"))
+    print(
+        f"{spec.key} on {args.episodes} episodes (seed {args.seed}, {args.robot}): success "
+        f"{100 * ev.success_rate:.0f} %"
+        + ("" if args.no_teacher else f"   teacher {100 * out['teacher']['success_rate']:.0f} %")
+    )
     width = max(len(k) for k in ev.metrics)
     print(f"{'metric':{width}s}  {'policy':>10s}  {'teacher':>10s}")
     for k, v in ev.metrics.items():

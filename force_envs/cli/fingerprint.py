@@ -21,10 +21,16 @@ from force_envs.atomic_file import write_json
 
 
 def main(argv: list[str] | None = None) -> dict[str, Any]:
-    p = argparse.ArgumentParser(prog="force-envs fingerprint", description=__doc__,
-                                formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--tasks", nargs="+", choices=fp.fingerprint_tasks(), default=fp.fingerprint_tasks(),
-                   help="teachers to fingerprint (default: all)")
+    p = argparse.ArgumentParser(
+        prog="force-envs fingerprint", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    p.add_argument(
+        "--tasks",
+        nargs="+",
+        choices=fp.fingerprint_tasks(),
+        default=fp.fingerprint_tasks(),
+        help="teachers to fingerprint (default: all)",
+    )
     p.add_argument("--write", action="store_true", help="store the fingerprints taken now as the references")
     p.add_argument("--references", default=str(fp.REFERENCE_FILE), help="the reference file")
     p.add_argument("--json", default=None, help="write each task's deviation to this file")
@@ -42,9 +48,19 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     for task in args.tasks:
         dev = fp.check(task, versions, refs[task])
         print(("ok    " if dev.ok else "MOVED ") + dev.describe() + "".join(f"\n      {m}" for m in dev.problems))
-        rows.append({"task": task, "ok": dev.ok, "identical": dev.identical, "steps": dev.steps,
-                     "pos_m": dev.pos_m, "quat": dev.quat, "force_n": dev.force_n, "metric_rel": dev.metric_rel,
-                     "problems": dev.problems})
+        rows.append(
+            {
+                "task": task,
+                "ok": dev.ok,
+                "identical": dev.identical,
+                "steps": dev.steps,
+                "pos_m": dev.pos_m,
+                "quat": dev.quat,
+                "force_n": dev.force_n,
+                "metric_rel": dev.metric_rel,
+                "problems": dev.problems,
+            }
+        )
     out = {"references": versions, "installed": installed, "tasks": rows}
     write_json(args.json, out)
     if not all(r["ok"] for r in rows):

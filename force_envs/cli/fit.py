@@ -44,14 +44,17 @@ def fit(spec: PolicySpec, data: str | Path, seed: int = 0) -> Any:
 
 
 def parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="force-envs fit", description=__doc__,
-                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = argparse.ArgumentParser(
+        prog="force-envs fit", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     task_argument(p)
-    p.add_argument("--policy", default=None, help="policy name within the task (default: the task's first; "
-                   "--list shows them)")
+    p.add_argument(
+        "--policy", default=None, help="policy name within the task (default: the task's first; --list shows them)"
+    )
     p.add_argument("--data", default="datasets", help="datasets root written by `force-envs record --data`")
-    p.add_argument("--out", default=None, help="policy file to write (.npz added if missing; default "
-                   "results/<task>_<policy>.npz)")
+    p.add_argument(
+        "--out", default=None, help="policy file to write (.npz added if missing; default results/<task>_<policy>.npz)"
+    )
     p.add_argument("--seed", type=int, default=0, help="seed of the fit's random parts (EM initialisation, ...)")
     p.add_argument("--overwrite", action="store_true", help="replace an existing --out file")
     p.add_argument("--list", action="store_true", help="list the task's registered policies and exit")
@@ -63,8 +66,10 @@ def main(argv: list[str] | None = None) -> dict:
     args = parser().parse_args(argv)
     if args.list:
         for name, spec in policies_of(args.task).items():
-            print(f"{name:16s} {spec.control} @ {spec.control_hz:g} Hz, datasets {list(spec.datasets)}: "
-                  f"{spec.description}")
+            print(
+                f"{name:16s} {spec.control} @ {spec.control_hz:g} Hz, datasets {list(spec.datasets)}: "
+                f"{spec.description}"
+            )
         return {"policies": sorted(policies_of(args.task))}
     try:
         spec = get_policy(args.task, args.policy)
@@ -78,8 +83,15 @@ def main(argv: list[str] | None = None) -> dict:
     policy = fit(spec, args.data, args.seed)
     fit_s = time.perf_counter() - t0
     path = policies.save(policy, out, label=spec.key)
-    figures = {"task": spec.task, "policy": spec.name, "data": str(args.data), "fit_s": fit_s,
-               "policy_file": str(path), "control": spec.control, "control_hz": spec.control_hz}
+    figures = {
+        "task": spec.task,
+        "policy": spec.name,
+        "data": str(args.data),
+        "fit_s": fit_s,
+        "policy_file": str(path),
+        "control": spec.control,
+        "control_hz": spec.control_hz,
+    }
     print(f"fitted {spec.key} from {list(spec.datasets)} in {fit_s:.1f} s; saved {path}")
     write_json(args.json, figures)
     return figures

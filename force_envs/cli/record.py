@@ -25,13 +25,15 @@ DATASET_IDS = {task: info.dataset_id for task, info in TEACHERS.items()}
 
 
 def main(argv: list[str] | None = None) -> dict:
-    parser = argparse.ArgumentParser(prog="force-envs record", description=__doc__,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = argparse.ArgumentParser(
+        prog="force-envs record", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     parser.add_argument("--task", choices=sorted(TEACHERS), default="polish", help="teacher task to record")
     parser.add_argument("--robot", choices=("jaco", "floating"), default="jaco", help="robot of the recording")
     parser.add_argument("--paths", type=int, default=None, help="polish only: demonstrated paths (seed 000: 36)")
-    parser.add_argument("--demos", type=int, default=None,
-                        help="demonstrations (default: the paper's number; polish: per path)")
+    parser.add_argument(
+        "--demos", type=int, default=None, help="demonstrations (default: the paper's number; polish: per path)"
+    )
     parser.add_argument("--seed", type=int, default=0, help="env seed of the first demonstration")
     env_kwargs_argument(parser)
     parser.add_argument("--data", default="datasets", help="datasets root folder (like MINARI_DATASETS_PATH)")

@@ -58,8 +58,10 @@ def condition(args: argparse.Namespace) -> dict[str, Any]:
         out["ft_noise"] = args.ft_noise
     if args.ft_noise_scale is not None:
         if "ft_noise" not in out:
-            raise SystemExit("--ft-noise-scale scales a sensor's noise: name a noisy sensor with --ft-noise "
-                             "(a profile or 'paper'; the ideal sensor has none)")
+            raise SystemExit(
+                "--ft-noise-scale scales a sensor's noise: name a noisy sensor with --ft-noise "
+                "(a profile or 'paper'; the ideal sensor has none)"
+            )
         out["ft_noise_scale"] = args.ft_noise_scale
     if args.randomize_dynamics:
         out["randomize_dynamics"] = True
@@ -67,8 +69,9 @@ def condition(args: argparse.Namespace) -> dict[str, Any]:
 
 
 def parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="force-envs reproduce", description=__doc__,
-                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = argparse.ArgumentParser(
+        prog="force-envs reproduce", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     p.add_argument("experiment", nargs="?", help="experiment name (see --list)")
     p.add_argument("--list", action="store_true", help="list the registered experiments and exit")
     p.add_argument("--quick", action="store_true", help="small version: few demos and episodes (minutes)")
@@ -78,12 +81,25 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0, help="base seed of recordings and evaluations")
     p.add_argument("--quiet", action="store_true", help="no progress bars or recording messages")
     p.add_argument("--json", default=None, help="write the result (README 'Result files' contract) to this file")
-    p.add_argument("--ft-noise", type=_sensor, default=None, metavar="NAME",
-                   help=f"run under this F/T sensor: {', '.join(SENSORS)} ('paper': each task's own paper's)")
-    p.add_argument("--ft-noise-scale", type=_scale, default=None, metavar="X",
-                   help="factor on that sensor's noise, bias and drift (with --ft-noise)")
-    p.add_argument("--randomize-dynamics", action="store_true",
-                   help="dynamics randomisation each reset (randomize_dynamics=True: FORGE's documented set)")
+    p.add_argument(
+        "--ft-noise",
+        type=_sensor,
+        default=None,
+        metavar="NAME",
+        help=f"run under this F/T sensor: {', '.join(SENSORS)} ('paper': each task's own paper's)",
+    )
+    p.add_argument(
+        "--ft-noise-scale",
+        type=_scale,
+        default=None,
+        metavar="X",
+        help="factor on that sensor's noise, bias and drift (with --ft-noise)",
+    )
+    p.add_argument(
+        "--randomize-dynamics",
+        action="store_true",
+        help="dynamics randomisation each reset (randomize_dynamics=True: FORGE's documented set)",
+    )
     return p
 
 
@@ -100,10 +116,18 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     exp = registered[args.experiment]
     env_kwargs = condition(args)
     if env_kwargs and not exp.takes_condition:
-        raise SystemExit(f"{exp.name} runs its own sensing conditions: drop --ft-noise, --ft-noise-scale and "
-                         "--randomize-dynamics")
-    ctx = Context(quick=args.quick, data_root=Path(args.data), plots_dir=None if args.plots is None else
-                  Path(args.plots), robot=args.robot, seed=args.seed, quiet=args.quiet, env_kwargs=env_kwargs)
+        raise SystemExit(
+            f"{exp.name} runs its own sensing conditions: drop --ft-noise, --ft-noise-scale and --randomize-dynamics"
+        )
+    ctx = Context(
+        quick=args.quick,
+        data_root=Path(args.data),
+        plots_dir=None if args.plots is None else Path(args.plots),
+        robot=args.robot,
+        seed=args.seed,
+        quiet=args.quiet,
+        env_kwargs=env_kwargs,
+    )
     t0 = time.perf_counter()
     rows = exp.run(ctx)
     out = result(exp, rows, ctx, time.perf_counter() - t0)

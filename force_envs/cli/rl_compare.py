@@ -50,8 +50,9 @@ def format_summary(rows: list[dict], lfd: dict, teacher: dict) -> str:
 
 def main(argv: list[str] | None = None) -> dict:
     os.environ.setdefault("MPLBACKEND", "Agg")  # the curves headless unless the user chose a backend
-    parser = argparse.ArgumentParser(prog="force-envs rl-compare", description=__doc__,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = argparse.ArgumentParser(
+        prog="force-envs rl-compare", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     parser.add_argument("--task", choices=rl_tasks(), required=True, help="task (its teacher's key)")
     parser.add_argument("--methods", nargs="+", choices=METHODS, default=list(METHODS), help="methods to run")
     parser.add_argument("--seeds", type=int, default=3, help="seeds per method (0 .. N-1)")
@@ -64,13 +65,20 @@ def main(argv: list[str] | None = None) -> dict:
     parser.add_argument("--data", default="datasets", help="datasets root (the demos are recorded there if missing)")
     parser.add_argument("--out", default="results/rl", help="folder for the fitted base policy and SB3 checkpoints")
     parser.add_argument("--workers", type=int, default=2, help="local worker processes")
-    parser.add_argument("--ray", nargs="?", const="", default=None, metavar="ADDRESS",
-                        help="run the runs as Ray tasks (no address: a local Ray)")
+    parser.add_argument(
+        "--ray",
+        nargs="?",
+        const="",
+        default=None,
+        metavar="ADDRESS",
+        help="run the runs as Ray tasks (no address: a local Ray)",
+    )
     parser.add_argument("--quick", action="store_true", help="smoke run: 1 seed, 300 steps, 1 episode a point")
     parser.add_argument("--json", default=None, help="write rl_compare.py's JSON contract here")
     parser.add_argument("--plots", default=None, help="folder for the learning-curve figure")
-    parser.add_argument("--overwrite", action="store_true",
-                        help="train every run again, replacing the run files in --out and --json")
+    parser.add_argument(
+        "--overwrite", action="store_true", help="train every run again, replacing the run files in --out and --json"
+    )
     parser.add_argument("--quiet", action="store_true", help="no progress bars")
     args = parser.parse_args(argv)
     if args.quick:
@@ -78,8 +86,19 @@ def main(argv: list[str] | None = None) -> dict:
     if min(args.seeds, args.steps, args.eval_every, args.eval_episodes, args.workers) < 1:
         raise SystemExit("--seeds, --steps, --eval-every, --eval-episodes and --workers must be >= 1")
     demos = args.demos or (2 if args.quick else TEACHERS[args.task].paper_episodes)
-    comparison = Comparison(args.task, tuple(args.methods), args.seeds, args.steps, args.eval_every,
-                            args.eval_episodes, demos, args.robot, Path(args.data), Path(args.out), args.agent_hz)
+    comparison = Comparison(
+        args.task,
+        tuple(args.methods),
+        args.seeds,
+        args.steps,
+        args.eval_every,
+        args.eval_episodes,
+        demos,
+        args.robot,
+        Path(args.data),
+        Path(args.out),
+        args.agent_hz,
+    )
     backend = RayBackend(args.ray or None) if args.ray is not None else LocalBackend(args.workers)
     t0 = time.perf_counter()
     if args.json and Path(args.json).exists() and not args.overwrite:

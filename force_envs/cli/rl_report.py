@@ -36,14 +36,20 @@ from policies.rl.statistics import N_RESAMPLES
 
 def main(argv: list[str] | None = None) -> dict:
     os.environ.setdefault("MPLBACKEND", "Agg")  # the figures headless unless the user chose a backend
-    parser = argparse.ArgumentParser(prog="force-envs rl-report", description=__doc__,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = argparse.ArgumentParser(
+        prog="force-envs rl-report", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     parser.add_argument("results", nargs="+", help="rl-compare JSON files, or folders of them")
     parser.add_argument("--json", default=None, help="write the RL report JSON contract here")
     parser.add_argument("--markdown", default=None, help="write the markdown tables here")
     parser.add_argument("--plots", default=None, help="folder for the learning-curve and profile figures")
-    parser.add_argument("--at", type=int, nargs="+", default=list(AT_STEPS),
-                        help="env steps of the table's columns (each the last curve point at or below it)")
+    parser.add_argument(
+        "--at",
+        type=int,
+        nargs="+",
+        default=list(AT_STEPS),
+        help="env steps of the table's columns (each the last curve point at or below it)",
+    )
     parser.add_argument("--resamples", type=int, default=N_RESAMPLES, help="bootstrap resamples per interval")
     parser.add_argument("--seed", type=int, default=0, help="seed of the bootstrap resampling")
     parser.add_argument("--overwrite", action="store_true", help="replace existing output files")

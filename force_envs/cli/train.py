@@ -37,14 +37,19 @@ def format_curve(result: dict) -> str:
 
 
 def main(argv: list[str] | None = None) -> dict:
-    parser = argparse.ArgumentParser(prog="force-envs train", description=__doc__,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = argparse.ArgumentParser(
+        prog="force-envs train", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     parser.add_argument("--task", choices=rl_tasks(), required=True, help="task (its teacher's key)")
     parser.add_argument("--method", choices=METHODS, required=True, help="scratch, or a warm start")
-    parser.add_argument("--data", default="datasets",
-                        help="datasets root holding the task's teacher demos (fixes the robot and variant)")
-    parser.add_argument("--base", default=None,
-                        help="residual methods only: a fitted LfD policy (.npz); default: fit it")
+    parser.add_argument(
+        "--data",
+        default="datasets",
+        help="datasets root holding the task's teacher demos (fixes the robot and variant)",
+    )
+    parser.add_argument(
+        "--base", default=None, help="residual methods only: a fitted LfD policy (.npz); default: fit it"
+    )
     parser.add_argument("--steps", type=int, default=30000, help="env steps (agent steps) of training")
     parser.add_argument("--seed", type=int, default=0, help="seed of SAC and the training env")
     parser.add_argument("--eval-every", type=int, default=5000, help="env steps between learning-curve points")
@@ -68,9 +73,19 @@ def main(argv: list[str] | None = None) -> dict:
         import policies
 
         base = policies.load(args.base)
-    result = train_agent(rl, args.method, dataset, args.steps, seed=args.seed, eval_every=args.eval_every,
-                         eval_episodes=args.eval_episodes, agent_hz=args.agent_hz, base=base,
-                         checkpoint=Path(args.out) if args.out else None, quiet=args.quiet).to_json()
+    result = train_agent(
+        rl,
+        args.method,
+        dataset,
+        args.steps,
+        seed=args.seed,
+        eval_every=args.eval_every,
+        eval_episodes=args.eval_episodes,
+        agent_hz=args.agent_hz,
+        base=base,
+        checkpoint=Path(args.out) if args.out else None,
+        quiet=args.quiet,
+    ).to_json()
     print(f"{args.task} {args.method} seed {args.seed}: {args.steps} steps in {result['wall_s']:.0f} s")
     print(format_curve(result))
     write_json(args.json, result)

@@ -175,13 +175,21 @@ class Impedance(ActionMode):
         """The box whose corners are the commands of every field's bounds, packed by ``impedance_action``."""
         lim = self.limits
         low = ImpedanceCommand.trusted(
-            pos=self._low, quat=-np.ones(4), stiffness_pos=np.zeros(3), stiffness_rot=np.zeros(3),
-            stiffness_frame=-np.ones(4), damping_ratio=lim.min_damping_ratio,
+            pos=self._low,
+            quat=-np.ones(4),
+            stiffness_pos=np.zeros(3),
+            stiffness_rot=np.zeros(3),
+            stiffness_frame=-np.ones(4),
+            damping_ratio=lim.min_damping_ratio,
             wrench=np.r_[[-lim.max_force] * 3, [-lim.max_torque] * 3],
         )
         high = ImpedanceCommand.trusted(
-            pos=self._high, quat=np.ones(4), stiffness_pos=np.full(3, lim.max_stiffness_pos),
-            stiffness_rot=np.full(3, lim.max_stiffness_rot), stiffness_frame=np.ones(4), damping_ratio=2.0,
+            pos=self._high,
+            quat=np.ones(4),
+            stiffness_pos=np.full(3, lim.max_stiffness_pos),
+            stiffness_rot=np.full(3, lim.max_stiffness_rot),
+            stiffness_frame=np.ones(4),
+            damping_ratio=2.0,
             wrench=np.r_[[lim.max_force] * 3, [lim.max_torque] * 3],
         )
         return spaces.Box(impedance_action(low), impedance_action(high), dtype=np.float32)
@@ -196,8 +204,13 @@ class Impedance(ActionMode):
         self.target_quat = quat_mul(rotvec_to_quat(rot), self.target_quat)
         frame = _unit_or(a[at.stiffness_frame], IDENTITY)
         return ImpedanceCommand.trusted(
-            self.target_pos, self.target_quat, a[at.stiffness_pos], a[at.stiffness_rot], frame,
-            float(a[at.damping_ratio]), a[at.wrench],
+            self.target_pos,
+            self.target_quat,
+            a[at.stiffness_pos],
+            a[at.stiffness_rot],
+            frame,
+            float(a[at.damping_ratio]),
+            a[at.wrench],
         )
 
 

@@ -140,8 +140,13 @@ def command_from_action(action: np.ndarray) -> ImpedanceCommand:
     if a.shape != (at.size,):
         raise ValueError(f"an impedance action has shape ({at.size},), got {a.shape}")
     return ImpedanceCommand(
-        pos=a[at.pos], quat=a[at.quat], stiffness_pos=a[at.stiffness_pos], stiffness_frame=a[at.stiffness_frame],
-        stiffness_rot=a[at.stiffness_rot], damping_ratio=float(a[at.damping_ratio]), wrench=a[at.wrench],
+        pos=a[at.pos],
+        quat=a[at.quat],
+        stiffness_pos=a[at.stiffness_pos],
+        stiffness_frame=a[at.stiffness_frame],
+        stiffness_rot=a[at.stiffness_rot],
+        damping_ratio=float(a[at.damping_ratio]),
+        wrench=a[at.wrench],
     )
 
 

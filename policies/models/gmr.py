@@ -73,9 +73,7 @@ def gmr_from_weights(
     """
     mean = np.einsum("...k,...km->...m", h, component_means)
     dev = component_means - mean[..., None, :]
-    cov = np.einsum("...k,kab->...ab", h, component_covariances) + np.einsum(
-        "...k,...ka,...kb->...ab", h, dev, dev
-    )
+    cov = np.einsum("...k,kab->...ab", h, component_covariances) + np.einsum("...k,...ka,...kb->...ab", h, dev, dev)
     return mean, cov
 
 
@@ -161,9 +159,7 @@ class GaussianConditional:
         h = np.asarray(h, dtype=float)
         h2 = np.broadcast_to(h, (diff.shape[0], diff.shape[1])) if h.ndim == 1 else h
         if h2.shape != diff.shape[:2]:
-            raise ValueError(
-                f"h must be ({diff.shape[1]},) or ({diff.shape[0]}, {diff.shape[1]}), got {h.shape}"
-            )
+            raise ValueError(f"h must be ({diff.shape[1]},) or ({diff.shape[0]}, {diff.shape[1]}), got {h.shape}")
         if not np.all(np.isfinite(h2)) or np.any(h2 < 0) or not np.allclose(h2.sum(axis=1), 1.0, atol=1e-6):
             raise ValueError("h must be finite, non-negative, and each row must sum to 1")
         return h2
@@ -192,14 +188,10 @@ class GaussianConditional:
         """
         x2, single = self._inputs(x_in)
         diff = self._diff(x2)
-        mean, cov = gmr_from_weights(
-            self._weights(h, diff), self._component_means(diff), self.component_covariances
-        )
+        mean, cov = gmr_from_weights(self._weights(h, diff), self._component_means(diff), self.component_covariances)
         return (mean[0], cov[0]) if single else (mean, cov)
 
-    def sample(
-        self, x_in: np.ndarray, rng: np.random.Generator, n: int = 1, h: np.ndarray | None = None
-    ) -> np.ndarray:
+    def sample(self, x_in: np.ndarray, rng: np.random.Generator, n: int = 1, h: np.ndarray | None = None) -> np.ndarray:
         """Draw ``n`` samples of ``p(xi^o | xi^i)`` (eq. 5a): ``k ~ h``, then ``N(xi_hat_k, Sigma_hat_k)``.
 
         Returns ``(n, d_out)`` for a ``(d_in,)`` input, ``(m, n, d_out)`` for ``(m, d_in)`` inputs.
@@ -240,9 +232,7 @@ class GaussianMixtureModel:
         self._conditionals: dict[tuple[tuple[int, ...], tuple[int, ...]], GaussianConditional] = {}
 
     @classmethod
-    def from_params(
-        cls, weights: np.ndarray, means: np.ndarray, covariances: np.ndarray
-    ) -> GaussianMixtureModel:
+    def from_params(cls, weights: np.ndarray, means: np.ndarray, covariances: np.ndarray) -> GaussianMixtureModel:
         """Build from ``weights (K,)``, ``means (K, d)``, ``covariances (K, d, d)`` (full covariances)."""
         return cls(weights, means, covariances, "full")
 

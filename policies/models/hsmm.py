@@ -548,9 +548,7 @@ def _allowed_transitions(n_states: int, topology: str) -> np.ndarray:
     return ~np.eye(n_states, dtype=bool)
 
 
-def _initial_labels(
-    demos: list[np.ndarray], n_states: int, init: str, random_state: int | None
-) -> list[np.ndarray]:
+def _initial_labels(demos: list[np.ndarray], n_states: int, init: str, random_state: int | None) -> list[np.ndarray]:
     """Per-demo state labels: equal time segments, or k-means on standardised data ordered by mean phase."""
     if init == "time":
         return [np.minimum(np.arange(len(Z)) * n_states // len(Z), n_states - 1) for Z in demos]
@@ -678,9 +676,7 @@ def fit_hsmm(
         total = post.log_likelihood
         initial = model.initial if topology == "left-to-right" else post.starts / post.starts.sum()
         transition = _normalise_transitions(post.transitions, allowed)
-        means, covs = _weighted_gaussians(
-            X, np.concatenate(post.occupancy), reg, (model.means, model.covariances)
-        )
+        means, covs = _weighted_gaussians(X, np.concatenate(post.occupancy), reg, (model.means, model.covariances))
         dur = _duration_moments(post.durations, min_duration_var, (model.duration_means, model.duration_vars))
         model = HiddenSemiMarkovModel(initial, transition, means, covs, *dur, t_max, *index_sets)
         if total - previous < tol * len(X):
@@ -791,9 +787,7 @@ def integrate_pose(
     x, q = np.asarray(x, dtype=float), np.asarray(q, dtype=float)
     xdot, qdot = np.asarray(xdot, dtype=float), np.asarray(qdot, dtype=float)
     if x.shape != (3,) or xdot.shape != (3,) or q.shape != (4,) or qdot.shape != (4,):
-        raise ValueError(
-            f"need x, xdot (3,) and q, qdot (4,), got {x.shape}, {xdot.shape}, {q.shape}, {qdot.shape}"
-        )
+        raise ValueError(f"need x, xdot (3,) and q, qdot (4,), got {x.shape}, {xdot.shape}, {q.shape}, {qdot.shape}")
     norm = float(np.linalg.norm(q))
     if not norm > 0.0 or not dt > 0.0:
         raise ValueError("q must be non-zero and dt positive")

@@ -82,9 +82,7 @@ class PDMixtureCommand(NamedTuple):
     phase: float
 
 
-def force_envelope(
-    u: np.ndarray | float, k_l: float = 1.52, k_c: float = 10.0, beta_f: float = 3.0
-) -> np.ndarray:
+def force_envelope(u: np.ndarray | float, k_l: float = 1.52, k_c: float = 10.0, beta_f: float = 3.0) -> np.ndarray:
     """Seed 001 eq. 7, ``beta_f [1 - |artanh(k_l (u - 0.5))|^k_c]`` clipped at 0, for ``u`` in ``[0, 1]``.
 
     ``u`` is clipped to ``[0, 1]``; ``k_l`` must be in ``(0, 2)`` so that ``artanh`` stays finite.
@@ -281,9 +279,7 @@ class PDMixture:
         pos = PDSystems.fit(H, *_derivatives(x, dt_grid), k_range, reg_covar)
         force, f0 = None, np.zeros(0)
         if forces is not None:
-            if len(forces) != len(positions) or any(
-                len(f) != T for f, T in zip(forces, lengths, strict=True)
-            ):
+            if len(forces) != len(positions) or any(len(f) != T for f, T in zip(forces, lengths, strict=True)):
                 raise ValueError("forces must pair with positions: same number of demos and the same lengths")
             f = _resample(forces, "forces", n, None)
             force, f0 = PDSystems.fit(H, *_derivatives(f, dt_grid), force_k_range, reg_covar), f[:, 0].mean(0)

@@ -361,9 +361,7 @@ def segment_demos(demos: Sequence[Demo], params: SegmentationParams) -> Segmenta
     )
 
 
-def _preprocess(
-    demo: Demo, params: SegmentationParams, reference_q: np.ndarray
-) -> tuple[np.ndarray, np.ndarray]:
+def _preprocess(demo: Demo, params: SegmentationParams, reference_q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Filter, remove idle periods and stack one demo as (n, 20) rows: the DTW features, then position,
     quaternion (sign-continuous, in the hemisphere of ``reference_q``), filtered wrench and gripper
     (:data:`_COLUMNS`); also return the original indices (n,) of the kept samples."""
@@ -409,7 +407,5 @@ def _mean_events(per_demo: Sequence[list[tuple[int, Label]]]) -> list[tuple[int,
     labels = [label for _, label in per_demo[0]]
     if any([label for _, label in events] != labels for events in per_demo):
         raise ValueError(f"the demos disagree on the sequence of gripper events: {per_demo}")
-    indices = np.array([[k for k, _ in events] for events in per_demo], dtype=float).reshape(
-        len(per_demo), -1
-    )
+    indices = np.array([[k for k, _ in events] for events in per_demo], dtype=float).reshape(len(per_demo), -1)
     return [(int(round(k)), label) for k, label in zip(indices.mean(axis=0), labels, strict=True)]

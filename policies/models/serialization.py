@@ -116,4 +116,4 @@ def nest(prefix: str, arrays: Mapping[str, Any]) -> dict[str, np.ndarray]:
 def unnest(prefix: str, arrays: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
     """The inverse of :func:`nest`: the entries under ``prefix``, with the prefix stripped."""
     head = prefix + "/"
-    return {k[len(head):]: v for k, v in arrays.items() if k.startswith(head)}
+    return {k[len(head) :]: v for k, v in arrays.items() if k.startswith(head)}

@@ -109,9 +109,7 @@ class RelationTree:
         self.parents = _check_parents(parents)
         self.translations = np.array(translations, dtype=float)
         if self.translations.shape != (len(self.parents), 3) or not np.isfinite(self.translations).all():
-            raise ValueError(
-                f"translations must be finite ({len(self.parents)}, 3), got {self.translations.shape}"
-            )
+            raise ValueError(f"translations must be finite ({len(self.parents)}, 3), got {self.translations.shape}")
 
     def children(self, r: int) -> list[int]:
         """The skills whose parent is ``r`` (:data:`ROOT` for the skills attached to the origin)."""
@@ -186,9 +184,7 @@ def exploration_path(keypoints: np.ndarray, max_forces: np.ndarray, extent: floa
     K = np.asarray(keypoints, dtype=float)
     F = np.asarray(max_forces, dtype=float)
     if K.ndim != 2 or K.shape[1] != 3 or len(K) < 2 or F.shape != K.shape:
-        raise ValueError(
-            f"need keypoints (I >= 2, 3) and max_forces of the same shape, got {K.shape}, {F.shape}"
-        )
+        raise ValueError(f"need keypoints (I >= 2, 3) and max_forces of the same shape, got {K.shape}, {F.shape}")
     if not (np.isfinite(K).all() and np.isfinite(F).all() and extent > 0):
         raise ValueError("keypoints and max_forces must be finite and extent > 0")
     direction = np.linalg.eigh(np.cov(K.T))[1][:, -1]
@@ -239,16 +235,12 @@ def exploration_motion(
     cut = int(inside[0]) if inside.size else int(np.argmin(distance))
     n_eep = max(2, int(np.ceil(np.linalg.norm(path.end - path.start) / exploration_speed * rate_hz)) + 1)
     eep = np.linspace(path.start, path.end, n_eep)
-    q_contact = (
-        Rotation.from_quat(orientation[:, contact], scalar_first=True).mean().as_quat(scalar_first=True)
-    )
+    q_contact = Rotation.from_quat(orientation[:, contact], scalar_first=True).mean().as_quat(scalar_first=True)
     if q_contact @ orientation[:, cut].mean(axis=0) < 0:
         q_contact = -q_contact  # stay in the hemisphere of the data
     n_demos = len(position)
     positions = np.concatenate([position[:, : cut + 1], np.broadcast_to(eep, (n_demos, *eep.shape))], axis=1)
-    orientations = np.concatenate(
-        [orientation[:, : cut + 1], np.broadcast_to(q_contact, (n_demos, n_eep, 4))], axis=1
-    )
+    orientations = np.concatenate([orientation[:, : cut + 1], np.broadcast_to(q_contact, (n_demos, n_eep, 4))], axis=1)
     return positions, orientations
 
 
@@ -352,9 +344,7 @@ class SkillTree:
         for r, label in enumerate(arrays["labels"].tolist()):
             e = arrays.get(f"exploration{r}")
             exploration = None if e is None else ExplorationPath(e[0], e[1], e[2])
-            skills.append(
-                LearnedSkill(Label(label), CartesianDMP.from_arrays(unnest(f"dmp{r}", arrays)), exploration)
-            )
+            skills.append(LearnedSkill(Label(label), CartesianDMP.from_arrays(unnest(f"dmp{r}", arrays)), exploration))
         return cls(RelationTree.from_arrays(unnest("relations", arrays)), skills, arrays["anchors"])
 
 

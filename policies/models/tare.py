@@ -128,4 +128,3 @@ def recording_offset(wrench: np.ndarray, time: np.ndarray, window: float) -> np.
     if not window >= 0.0:
         raise ValueError(f"the tare window must be >= 0 s, got {window!r}")
     return w[t <= t[0] + window].mean(axis=0)
-

@@ -20,9 +20,16 @@ import torch as th
 from stable_baselines3.common.logger import Logger
 
 
-def behaviour_clone(model: Any, observations: dict[str, np.ndarray], actions: np.ndarray, gradient_steps: int = 3000,
-                    batch_size: int = 256, learning_rate: float = 1e-3, log_std: float = -2.0,
-                    seed: int = 0) -> list[float]:
+def behaviour_clone(
+    model: Any,
+    observations: dict[str, np.ndarray],
+    actions: np.ndarray,
+    gradient_steps: int = 3000,
+    batch_size: int = 256,
+    learning_rate: float = 1e-3,
+    log_std: float = -2.0,
+    seed: int = 0,
+) -> list[float]:
     """Fit ``model.actor`` (an SB3 SAC) to ``(observations, actions)``; return the loss every 100 steps.
 
     Args:

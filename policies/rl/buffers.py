@@ -35,13 +35,29 @@ class SymmetricReplayBuffer(DictReplayBuffer):
         demo_size: capacity of the demo buffer (transitions).
     """
 
-    def __init__(self, buffer_size: int, observation_space, action_space, device: Any = "auto", n_envs: int = 1,
-                 optimize_memory_usage: bool = False, handle_timeout_termination: bool = True,
-                 demo_fraction: float = 0.5, demo_size: int = 200_000) -> None:
+    def __init__(
+        self,
+        buffer_size: int,
+        observation_space,
+        action_space,
+        device: Any = "auto",
+        n_envs: int = 1,
+        optimize_memory_usage: bool = False,
+        handle_timeout_termination: bool = True,
+        demo_fraction: float = 0.5,
+        demo_size: int = 200_000,
+    ) -> None:
         if not 0.0 <= demo_fraction <= 1.0:
             raise ValueError(f"demo_fraction must be in [0, 1], got {demo_fraction}")
-        super().__init__(buffer_size, observation_space, action_space, device, n_envs, optimize_memory_usage,
-                         handle_timeout_termination)
+        super().__init__(
+            buffer_size,
+            observation_space,
+            action_space,
+            device,
+            n_envs,
+            optimize_memory_usage,
+            handle_timeout_termination,
+        )
         self.demo_fraction = demo_fraction
         self.demos = DictReplayBuffer(demo_size, observation_space, action_space, device, n_envs)
 

@@ -94,8 +94,20 @@ def _train(c: Comparison, method: str, seed: int, base_file: str) -> dict[str, A
     torch.set_num_threads(1)
     base = policies.load(base_file) if method in RESIDUAL_METHODS else None
     checkpoint, record = run_files(c, method, seed)
-    result = train_agent(rl_task(c.task), method, _dataset(c), c.steps, seed, c.eval_every, c.eval_episodes,
-                         c.agent_hz, base, checkpoint, SACSettings(), quiet=True).to_json()
+    result = train_agent(
+        rl_task(c.task),
+        method,
+        _dataset(c),
+        c.steps,
+        seed,
+        c.eval_every,
+        c.eval_episodes,
+        c.agent_hz,
+        base,
+        checkpoint,
+        SACSettings(),
+        quiet=True,
+    ).to_json()
     result["details"]["comparison"] = c.run_settings()
     write_json(str(record), result)
     return result
@@ -134,8 +146,13 @@ def compare(c: Comparison, backend: Any, quiet: bool = False, overwrite: bool = 
         base = rl.fit_base(dataset, seed=0)
         base_file = policies.save(base, base_file, label=rl.spec.key)
     todo = [cell for cell in cells if finished.get(cell) is None]
-    trained = dict(zip(todo, backend.map(_train, [(c, m, s, str(base_file)) for m, s in todo],
-                                         desc=f"rl {c.task}", quiet=quiet), strict=True))
+    trained = dict(
+        zip(
+            todo,
+            backend.map(_train, [(c, m, s, str(base_file)) for m, s in todo], desc=f"rl {c.task}", quiet=quiet),
+            strict=True,
+        )
+    )
     runs = [finished.get(cell) or trained[cell] for cell in cells]
     return {
         "task": c.task,

@@ -55,8 +55,9 @@ def replay_demos(env: gym.Env, dataset: Any, control: str, agent_hz: float = AGE
     and variant as the recording) with its resampled actions; see the module docstring."""
     record_hz = 1.0 / dataset.recover_environment().unwrapped.dt
     if abs(env.unwrapped.dt * agent_hz - 1.0) > 1e-9 or env.unwrapped.mode.name != control:
-        raise ValueError(f"env runs {env.unwrapped.mode.name!r} at {1 / env.unwrapped.dt:g} Hz, not {control!r} at "
-                         f"{agent_hz:g} Hz")
+        raise ValueError(
+            f"env runs {env.unwrapped.mode.name!r} at {1 / env.unwrapped.dt:g} Hz, not {control!r} at {agent_hz:g} Hz"
+        )
     limits = env.unwrapped.mode.limits
     parts: list[dict[str, Any]] = []
     tracking, success = [], []

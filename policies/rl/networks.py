@@ -22,8 +22,9 @@ class LayerNormCritic(ContinuousCritic):
         n_in = kwargs["features_dim"] + get_action_dim(self.action_space)
         self.q_networks = []
         for idx in range(self.n_critics):
-            layers = create_mlp(n_in, 1, kwargs["net_arch"], kwargs.get("activation_fn", nn.ReLU),
-                                post_linear_modules=[nn.LayerNorm])
+            layers = create_mlp(
+                n_in, 1, kwargs["net_arch"], kwargs.get("activation_fn", nn.ReLU), post_linear_modules=[nn.LayerNorm]
+            )
             q_net = nn.Sequential(*layers)
             self.add_module(f"qf{idx}", q_net)
             self.q_networks.append(q_net)

@@ -51,8 +51,7 @@ class RegularizedSAC(SAC):
     mean squared deterministic action (module docstring), and whose actor learns at ``actor_lr_scale`` times the
     schedule's rate. Every other argument is SB3's; ``deviation_penalty=0, actor_lr_scale=1`` is SB3's SAC."""
 
-    def __init__(self, *args: Any, deviation_penalty: float = 0.0, actor_lr_scale: float = 1.0,
-                 **kwargs: Any) -> None:
+    def __init__(self, *args: Any, deviation_penalty: float = 0.0, actor_lr_scale: float = 1.0, **kwargs: Any) -> None:
         if not (np.isfinite(deviation_penalty) and deviation_penalty >= 0.0):
             raise ValueError(f"deviation_penalty must be a finite number >= 0, got {deviation_penalty!r}")
         if not (np.isfinite(actor_lr_scale) and actor_lr_scale > 0.0):
@@ -66,8 +65,9 @@ class RegularizedSAC(SAC):
         for group in self.actor.optimizer.param_groups:
             group["lr"] = self.lr_schedule(self._current_progress_remaining) * self.actor_lr_scale
 
-    def actor_loss(self, observations: Any, log_prob: th.Tensor, min_qf_pi: th.Tensor,
-                   ent_coef: th.Tensor) -> tuple[th.Tensor, float]:
+    def actor_loss(
+        self, observations: Any, log_prob: th.Tensor, min_qf_pi: th.Tensor, ent_coef: th.Tensor
+    ) -> tuple[th.Tensor, float]:
         """SB3's actor loss plus the deviation penalty (module docstring); also the penalty's value."""
         loss = (ent_coef * log_prob - min_qf_pi).mean()
         if self.deviation_penalty == 0.0:

@@ -167,8 +167,9 @@ def steps_to_teacher(runs: Sequence[dict[str, Any]], teacher_success: float) -> 
     return f"> {max(int(r.get('steps', r['curve'][-1]['env_steps'])) for r in runs)}"
 
 
-def method_entry(runs: Sequence[dict[str, Any]], metric: str, teacher_success: float, *, n_resamples: int,
-                 rng: np.random.Generator) -> dict[str, Any]:
+def method_entry(
+    runs: Sequence[dict[str, Any]], metric: str, teacher_success: float, *, n_resamples: int, rng: np.random.Generator
+) -> dict[str, Any]:
     """One ``methods`` entry of the contract: the curve's means and intervals at the env steps every run has."""
     by_steps = [{row["env_steps"]: row for row in r["curve"]} for r in runs]
     steps = sorted(set.intersection(*(set(rows) for rows in by_steps)))
@@ -182,8 +183,13 @@ def method_entry(runs: Sequence[dict[str, Any]], metric: str, teacher_success: f
         for j, row in enumerate(point):
             row[f"{key}_mean"] = band.value[j]
             row[f"{key}_ci"] = [band.low[j], band.high[j]]
-    return {"method": runs[0]["method"], "demos": run_demos(runs[0]), "seeds": len(runs), "curve": point,
-            "steps_to_80pct_teacher": steps_to_teacher(runs, teacher_success)}
+    return {
+        "method": runs[0]["method"],
+        "demos": run_demos(runs[0]),
+        "seeds": len(runs),
+        "curve": point,
+        "steps_to_80pct_teacher": steps_to_teacher(runs, teacher_success),
+    }
 
 
 @dataclass(frozen=True)
@@ -199,6 +205,7 @@ class TaskScores:
 def task_scores(result: TaskResult, metric: str) -> tuple[TaskScores | None, list[str]]:
     """The normalised scores of ``result`` (``None`` when the task's scale is undefined) and notes on what was left
     out."""
+
     def finals(runs: Sequence[dict[str, Any]]) -> np.ndarray:
         return np.array([_number(r["final"][metric]) for r in runs])
 
@@ -219,8 +226,10 @@ def task_scores(result: TaskResult, metric: str) -> tuple[TaskScores | None, lis
     for label, group in _groups(result.runs).items():
         v = finals(group)
         if not np.isfinite(v).all():
-            notes.append(f"{result.task}: {label}: {int(np.sum(~np.isfinite(v)))} of {v.size} runs with a NaN "
-                         f"{metric} left out of the aggregate")
+            notes.append(
+                f"{result.task}: {label}: {int(np.sum(~np.isfinite(v)))} of {v.size} runs with a NaN "
+                f"{metric} left out of the aggregate"
+            )
         if np.isfinite(v).any():
             runs[label] = st.normalise(v[np.isfinite(v)], m_scratch, teacher, higher)
     lfd = _number(result.lfd.get(metric))
@@ -247,8 +256,14 @@ class Report:
     seed: int = 0
 
 
-def _aggregate_entry(label: str, strata: dict[str, np.ndarray], scores: dict[str, TaskScores], *,
-                     n_resamples: int, rng: np.random.Generator) -> tuple[dict[str, Any], dict[str, Any]]:
+def _aggregate_entry(
+    label: str,
+    strata: dict[str, np.ndarray],
+    scores: dict[str, TaskScores],
+    *,
+    n_resamples: int,
+    rng: np.random.Generator,
+) -> tuple[dict[str, Any], dict[str, Any]]:
     """One ``aggregate`` entry and its intervals (also those of the probabilities)."""
     kw = {"n_resamples": n_resamples, "rng": rng}
     out: dict[str, Any] = {"tasks": len(strata), "runs": sum(v.size for v in strata.values())}
@@ -258,21 +273,30 @@ def _aggregate_entry(label: str, strata: dict[str, np.ndarray], scores: dict[str
         vs_scratch = [t for t in strata if scores[t].scratch.size]
         if label.partition("@")[0] != SCRATCH and vs_scratch:
             out["p_beats_scratch"] = st.probability_of_improvement(
-                {t: strata[t] for t in vs_scratch}, {t: scores[t].scratch for t in vs_scratch}, **kw)
+                {t: strata[t] for t in vs_scratch}, {t: scores[t].scratch for t in vs_scratch}, **kw
+            )
         vs_lfd = [t for t in strata if scores[t].lfd is not None]
         if label != LFD and vs_lfd:
             out["p_beats_lfd"] = st.probability_of_improvement(
-                {t: strata[t] for t in vs_lfd}, {t: [scores[t].lfd] for t in vs_lfd}, **kw)
+                {t: strata[t] for t in vs_lfd}, {t: [scores[t].lfd] for t in vs_lfd}, **kw
+            )
     iqm, iqm_ci = _json_estimate(out.get("iqm"))
     mean, mean_ci = _json_estimate(out.get("mean"))
-    entry = {"method": label, "iqm": iqm, "iqm_ci": iqm_ci, "mean": mean, "mean_ci": mean_ci,
-             "p_beats_scratch": _json_estimate(out.get("p_beats_scratch"))[0],
-             "p_beats_lfd": _json_estimate(out.get("p_beats_lfd"))[0]}
+    entry = {
+        "method": label,
+        "iqm": iqm,
+        "iqm_ci": iqm_ci,
+        "mean": mean,
+        "mean_ci": mean_ci,
+        "p_beats_scratch": _json_estimate(out.get("p_beats_scratch"))[0],
+        "p_beats_lfd": _json_estimate(out.get("p_beats_lfd"))[0],
+    }
     return entry, out
 
 
-def build_report(results: Sequence[TaskResult], *, n_resamples: int = st.N_RESAMPLES, seed: int = 0,
-                 profile_points: int = 81) -> Report:
+def build_report(
+    results: Sequence[TaskResult], *, n_resamples: int = st.N_RESAMPLES, seed: int = 0, profile_points: int = 81
+) -> Report:
     """The report of ``results`` (module docstring); every interval from one generator seeded with ``seed``, used
     in a fixed order, so the same files and seed give the same report."""
     rng = np.random.default_rng(seed)
@@ -282,8 +306,10 @@ def build_report(results: Sequence[TaskResult], *, n_resamples: int = st.N_RESAM
         metrics[result.task] = metric
         notes += [note] if note else []
         teacher_success = _number(result.teacher.get("success_rate"))
-        methods = [method_entry(runs, metric, teacher_success, n_resamples=n_resamples, rng=rng)
-                   for runs in _groups(result.runs).values()]
+        methods = [
+            method_entry(runs, metric, teacher_success, n_resamples=n_resamples, rng=rng)
+            for runs in _groups(result.runs).values()
+        ]
         tasks.append({"task": result.task, "methods": methods, "lfd": result.lfd, "teacher": result.teacher})
         task_score, task_notes = task_scores(result, metric)
         notes += task_notes
@@ -347,8 +373,15 @@ def markdown(report: Report, at_steps: Sequence[int] = AT_STEPS) -> str:
     """The README tables: per task x method the success and main metric at ``at_steps`` with their intervals and
     the steps to 80 % of the teacher, the LfD and teacher lines below each task; then the aggregate."""
     labels = [e["method"] for e in report.contract["aggregate"] if e["method"] != LFD]
-    header = ["task", "main metric", "method", "seeds", *(f"success @{steps_label(s)}" for s in at_steps),
-              *(f"main @{steps_label(s)}" for s in at_steps), "steps to 80 % teacher"]
+    header = [
+        "task",
+        "main metric",
+        "method",
+        "seeds",
+        *(f"success @{steps_label(s)}" for s in at_steps),
+        *(f"main @{steps_label(s)}" for s in at_steps),
+        "steps to 80 % teacher",
+    ]
     rows = []
     for task in report.contract["tasks"]:
         metric = report.metrics[task["task"]]
@@ -362,21 +395,34 @@ def markdown(report: Report, at_steps: Sequence[int] = AT_STEPS) -> str:
     agg_rows = []
     for e in report.contract["aggregate"]:
         i = report.intervals[e["method"]]
-        agg_rows.append([e["method"], str(i["tasks"]), str(i["runs"]),
-                         *(_cell(*_json_estimate(i.get(k)), ".2f") for k in ("iqm", "mean", "p_beats_scratch",
-                                                                             "p_beats_lfd"))])
+        agg_rows.append(
+            [
+                e["method"],
+                str(i["tasks"]),
+                str(i["runs"]),
+                *(_cell(*_json_estimate(i.get(k)), ".2f") for k in ("iqm", "mean", "p_beats_scratch", "p_beats_lfd")),
+            ]
+        )
     interval = f"95 % percentile-bootstrap interval; {report.n_resamples} resamples, seed {report.seed}"
-    lines = ["### Learning curves", "", *_table(header, rows), "",
-             f"Mean over seeds [{interval}; seeds resampled], each at the last curve point at or below the column's "
-             "env steps (\"-\": no such method on the task, or its runs end before that step). Steps to 80 % teacher: "
-             "the median over seeds of the first curve point with success >= 0.8 x the teacher's; \"> N\": the "
-             "median run never reached it within its N env steps. lfd / teacher: one evaluation each, no interval.",
-             "", "### Aggregate (normalised main metric: 0 scratch, 1 teacher)", "",
-             *_table(["method", "tasks", "runs", "IQM", "mean", "P(beats scratch)", "P(beats LfD)"], agg_rows), "",
-             f"Each run's kept model (`final`), its main metric normalised as (m - m_scratch) / |m_teacher - "
-             f"m_scratch|, signed so higher is better; IQM and mean pooled over runs x tasks, P(X > Y) the "
-             f"Mann-Whitney probability averaged over tasks (Agarwal et al. 2021); [{interval}; stratified: "
-             "seeds resampled within each task]. lfd: one evaluation per task, so its interval is a point."]
+    lines = [
+        "### Learning curves",
+        "",
+        *_table(header, rows),
+        "",
+        f"Mean over seeds [{interval}; seeds resampled], each at the last curve point at or below the column's "
+        'env steps ("-": no such method on the task, or its runs end before that step). Steps to 80 % teacher: '
+        'the median over seeds of the first curve point with success >= 0.8 x the teacher\'s; "> N": the '
+        "median run never reached it within its N env steps. lfd / teacher: one evaluation each, no interval.",
+        "",
+        "### Aggregate (normalised main metric: 0 scratch, 1 teacher)",
+        "",
+        *_table(["method", "tasks", "runs", "IQM", "mean", "P(beats scratch)", "P(beats LfD)"], agg_rows),
+        "",
+        f"Each run's kept model (`final`), its main metric normalised as (m - m_scratch) / |m_teacher - "
+        f"m_scratch|, signed so higher is better; IQM and mean pooled over runs x tasks, P(X > Y) the "
+        f"Mann-Whitney probability averaged over tasks (Agarwal et al. 2021); [{interval}; stratified: "
+        "seeds resampled within each task]. lfd: one evaluation per task, so its interval is a point.",
+    ]
     if report.notes:
         lines += ["", "Notes:", *(f"- {n}" for n in report.notes)]
     return "\n".join(lines) + "\n"
@@ -404,8 +450,11 @@ def plot_task(report: Report, task: str, path: Path) -> str:
         for m in entry["methods"]:
             steps = [p["env_steps"] for p in m["curve"]]
             ci = np.array([[_number(v) for v in p[f"{key}_ci"]] for p in m["curve"]])
-            ax.plot(steps, [_number(p[f"{key}_mean"]) for p in m["curve"]],
-                    label=f"{method_label(m['method'], m['demos'])} ({m['seeds']} seeds)")
+            ax.plot(
+                steps,
+                [_number(p[f"{key}_mean"]) for p in m["curve"]],
+                label=f"{method_label(m['method'], m['demos'])} ({m['seeds']} seeds)",
+            )
             ax.fill_between(steps, ci[:, 0], ci[:, 1], alpha=0.2)
         for line, style in ((LFD, "--"), ("teacher", ":")):
             value = _number(entry[line].get(key))
@@ -445,11 +494,13 @@ def figure_files(tasks: Sequence[str], plots: Path) -> list[Path]:
     return [plots / f"rl_report_{task}.png" for task in tasks] + [plots / "rl_report_profile.png"]
 
 
-def output_files(tasks: Sequence[str], json_file: Path | None, markdown_file: Path | None,
-                 plots: Path | None) -> list[Path]:
+def output_files(
+    tasks: Sequence[str], json_file: Path | None, markdown_file: Path | None, plots: Path | None
+) -> list[Path]:
     """Every file :func:`write_report` writes for ``tasks``."""
-    return [p for p in (json_file, markdown_file) if p is not None] + ([] if plots is None else
-                                                                        figure_files(tasks, plots))
+    return [p for p in (json_file, markdown_file) if p is not None] + (
+        [] if plots is None else figure_files(tasks, plots)
+    )
 
 
 def refuse_overwrite(paths: Sequence[Path], overwrite: bool) -> None:
@@ -459,8 +510,14 @@ def refuse_overwrite(paths: Sequence[Path], overwrite: bool) -> None:
         raise FileExistsError(f"{', '.join(existing)}: exists; pass --overwrite to replace")
 
 
-def write_report(report: Report, json_file: Path | None, markdown_file: Path | None, plots: Path | None,
-                 at_steps: Sequence[int] = AT_STEPS, overwrite: bool = False) -> list[str]:
+def write_report(
+    report: Report,
+    json_file: Path | None,
+    markdown_file: Path | None,
+    plots: Path | None,
+    at_steps: Sequence[int] = AT_STEPS,
+    overwrite: bool = False,
+) -> list[str]:
     """Write the JSON contract, the markdown and the figures (each atomically); returns the paths written.
 
     Raises:

@@ -77,13 +77,21 @@ class ResidualWrapper(gym.Wrapper):
         cost: reward cost of a residual, per agent step, times the mean of its squared (normalised) components.
     """
 
-    def __init__(self, env: gym.Env, base: TaskPolicy, agent_hz: float = AGENT_HZ,
-                 bounds: ResidualBounds | None = None, cost: float = 0.05) -> None:
+    def __init__(
+        self,
+        env: gym.Env,
+        base: TaskPolicy,
+        agent_hz: float = AGENT_HZ,
+        bounds: ResidualBounds | None = None,
+        cost: float = 0.05,
+    ) -> None:
         super().__init__(env)
         inner = env.unwrapped
         if base.control != "impedance" or inner.mode.name != "impedance":
-            raise ValueError(f"residual RL needs an impedance base policy on an impedance env, got base "
-                             f"{base.control!r} on env {inner.mode.name!r}")
+            raise ValueError(
+                f"residual RL needs an impedance base policy on an impedance env, got base "
+                f"{base.control!r} on env {inner.mode.name!r}"
+            )
         if abs(inner.dt * base.control_hz - 1.0) > 1e-9:
             raise ValueError(f"the env runs at {1 / inner.dt:g} Hz, the base policy at {base.control_hz:g} Hz")
         if not (np.isfinite(cost) and cost >= 0.0):
@@ -143,6 +151,12 @@ class ResidualWrapper(gym.Wrapper):
 
     def _agent_observation(self) -> dict[str, np.ndarray]:
         c, at = self._command, IMPEDANCE_LAYOUT
-        features = [c[at.pos] - self._obs["tcp_pos"], c[at.quat], np.log1p(c[at.stiffness_pos]),
-                    np.log1p(c[at.stiffness_rot]), c[at.wrench], c[at.size:]]  # the gripper's, where there is one
+        features = [
+            c[at.pos] - self._obs["tcp_pos"],
+            c[at.quat],
+            np.log1p(c[at.stiffness_pos]),
+            np.log1p(c[at.stiffness_rot]),
+            c[at.wrench],
+            c[at.size :],
+        ]  # the gripper's, where there is one
         return {**self._obs, "base_command": np.concatenate(features).astype(np.float64)}

@@ -65,8 +65,9 @@ class Profile:
     fraction: Estimate
 
 
-def normalise(values: ArrayLike, scratch: float, teacher: float, higher_is_better: bool,
-              rtol: float = 1e-9) -> np.ndarray:
+def normalise(
+    values: ArrayLike, scratch: float, teacher: float, higher_is_better: bool, rtol: float = 1e-9
+) -> np.ndarray:
     """Scores of a metric on the scratch-to-teacher scale, oriented so that higher is better:
 
     .. math:: s = \\sigma \\, \\frac{m - m_\\text{scratch}}{|m_\\text{teacher} - m_\\text{scratch}|}, \\qquad
@@ -85,8 +86,10 @@ def normalise(values: ArrayLike, scratch: float, teacher: float, higher_is_bette
         raise ValueError(f"cannot normalise: scratch {scratch} and teacher {teacher} must both be finite")
     gap = abs(teacher - scratch)
     if gap <= rtol * max(abs(scratch), abs(teacher)):
-        raise ValueError(f"cannot normalise: the teacher ({teacher:g}) and scratch ({scratch:g}) coincide, so the "
-                         "scratch-teacher gap gives no scale")
+        raise ValueError(
+            f"cannot normalise: the teacher ({teacher:g}) and scratch ({scratch:g}) coincide, so the "
+            "scratch-teacher gap gives no scale"
+        )
     sign = 1.0 if higher_is_better else -1.0
     return sign * (np.asarray(values, dtype=float) - scratch) / gap
 
@@ -117,8 +120,14 @@ def _arrays(strata: Strata) -> list[np.ndarray]:
     return out
 
 
-def stratified_bootstrap(strata: Sequence[np.ndarray], statistic: StratifiedStatistic, *,
-                         n_resamples: int = N_RESAMPLES, confidence: float = CONFIDENCE, rng: Seed = None) -> Estimate:
+def stratified_bootstrap(
+    strata: Sequence[np.ndarray],
+    statistic: StratifiedStatistic,
+    *,
+    n_resamples: int = N_RESAMPLES,
+    confidence: float = CONFIDENCE,
+    rng: Seed = None,
+) -> Estimate:
     """``statistic`` of ``strata`` and its percentile-bootstrap interval, resampling within each stratum (module
     docstring). Strata of one value are held fixed; with no stratum of two or more the interval is the point."""
     if n_resamples < 1 or not 0 < confidence < 1:
@@ -135,9 +144,16 @@ def stratified_bootstrap(strata: Sequence[np.ndarray], statistic: StratifiedStat
             full[i] = sample
         return statistic(full)
 
-    result = bootstrap(tuple(strata[i] for i in free), resampled, n_resamples=n_resamples, vectorized=True,
-                       confidence_level=confidence, method="percentile", batch=min(n_resamples, 1000),
-                       rng=_generator(rng))
+    result = bootstrap(
+        tuple(strata[i] for i in free),
+        resampled,
+        n_resamples=n_resamples,
+        vectorized=True,
+        confidence_level=confidence,
+        method="percentile",
+        batch=min(n_resamples, 1000),
+        rng=_generator(rng),
+    )
     ci = result.confidence_interval
     return Estimate(_plain(point), _plain(ci.low), _plain(ci.high))
 
@@ -147,16 +163,27 @@ def _plain(x: np.ndarray) -> float | np.ndarray:
     return float(x) if x.ndim == 0 else x
 
 
-def aggregate(strata: Strata, statistic: str = "iqm", *, n_resamples: int = N_RESAMPLES,
-              confidence: float = CONFIDENCE, rng: Seed = None) -> Estimate:
+def aggregate(
+    strata: Strata,
+    statistic: str = "iqm",
+    *,
+    n_resamples: int = N_RESAMPLES,
+    confidence: float = CONFIDENCE,
+    rng: Seed = None,
+) -> Estimate:
     """The IQM (``"iqm"``) or mean (``"mean"``) of every run's score pooled across runs x tasks ([1]_, Sec. 4.1:
     IQM over the :math:`\\sum_m N_m` scores) and its stratified-bootstrap interval."""
     reducers = {"iqm": iqm, "mean": lambda x: np.mean(x, axis=-1)}
     if statistic not in reducers:
         raise ValueError(f"statistic must be one of {list(reducers)}, got {statistic!r}")
     reduce = reducers[statistic]
-    return stratified_bootstrap(_arrays(strata), lambda s: reduce(np.concatenate(s, axis=-1)),
-                                n_resamples=n_resamples, confidence=confidence, rng=rng)
+    return stratified_bootstrap(
+        _arrays(strata),
+        lambda s: reduce(np.concatenate(s, axis=-1)),
+        n_resamples=n_resamples,
+        confidence=confidence,
+        rng=rng,
+    )
 
 
 def _p_greater(x: np.ndarray, y: np.ndarray) -> np.ndarray:
@@ -165,8 +192,9 @@ def _p_greater(x: np.ndarray, y: np.ndarray) -> np.ndarray:
     return np.mean((diff > 0) + 0.5 * (diff == 0), axis=(-2, -1))
 
 
-def probability_of_improvement(x: Strata, y: Strata, *, n_resamples: int = N_RESAMPLES,
-                               confidence: float = CONFIDENCE, rng: Seed = None) -> Estimate:
+def probability_of_improvement(
+    x: Strata, y: Strata, *, n_resamples: int = N_RESAMPLES, confidence: float = CONFIDENCE, rng: Seed = None
+) -> Estimate:
     """The probability that method X beats method Y on a task drawn at random ([1]_, Sec. 4.3):
 
     .. math:: P(X > Y) = \\frac{1}{M} \\sum_{m=1}^{M} \\frac{1}{N_m K_m} \\sum_{i=1}^{N_m} \\sum_{j=1}^{K_m}
@@ -179,8 +207,10 @@ def probability_of_improvement(x: Strata, y: Strata, *, n_resamples: int = N_RES
         ValueError: ``x`` and ``y`` cover different tasks (pass the tasks both have), or as :func:`aggregate`.
     """
     if set(x) != set(y):
-        raise ValueError(f"x and y must cover the same tasks; only in x: {sorted(set(x) - set(y))}, "
-                         f"only in y: {sorted(set(y) - set(x))}")
+        raise ValueError(
+            f"x and y must cover the same tasks; only in x: {sorted(set(x) - set(y))}, "
+            f"only in y: {sorted(set(y) - set(x))}"
+        )
     tasks = list(x)
     m = len(tasks)
     strata = _arrays({t: x[t] for t in tasks}) + _arrays({t: y[t] for t in tasks})
@@ -191,8 +221,9 @@ def probability_of_improvement(x: Strata, y: Strata, *, n_resamples: int = N_RES
     return stratified_bootstrap(strata, statistic, n_resamples=n_resamples, confidence=confidence, rng=rng)
 
 
-def performance_profile(strata: Strata, taus: ArrayLike, *, n_resamples: int = N_RESAMPLES,
-                        confidence: float = CONFIDENCE, rng: Seed = None) -> Profile:
+def performance_profile(
+    strata: Strata, taus: ArrayLike, *, n_resamples: int = N_RESAMPLES, confidence: float = CONFIDENCE, rng: Seed = None
+) -> Profile:
     """The run-score distribution ([1]_, Sec. 4.2), each task weighted equally:
 
     .. math:: \\hat F(\\tau) = \\frac{1}{M} \\sum_{m=1}^{M} \\frac{1}{N_m} \\sum_{n=1}^{N_m} 1[x_{m,n} > \\tau],
@@ -207,13 +238,13 @@ def performance_profile(strata: Strata, taus: ArrayLike, *, n_resamples: int = N
         per_task = [np.mean(a[..., None, :] > t[:, None], axis=-1) for a in s]  # (*batch, k) each
         return np.moveaxis(np.mean(per_task, axis=0), -1, 0)  # (k, *batch)
 
-    fraction = stratified_bootstrap(_arrays(strata), statistic, n_resamples=n_resamples, confidence=confidence,
-                                    rng=rng)
+    fraction = stratified_bootstrap(_arrays(strata), statistic, n_resamples=n_resamples, confidence=confidence, rng=rng)
     return Profile(t, fraction)
 
 
-def curve_band(values: ArrayLike, *, n_resamples: int = N_RESAMPLES, confidence: float = CONFIDENCE,
-               rng: Seed = None) -> Estimate:
+def curve_band(
+    values: ArrayLike, *, n_resamples: int = N_RESAMPLES, confidence: float = CONFIDENCE, rng: Seed = None
+) -> Estimate:
     """A learning curve across seeds: ``values`` of shape (runs, curve points) -> per point the mean over the runs
     and its percentile-bootstrap interval (the runs resampled with replacement, one stratum). A NaN is a missing
     value and is left out of its point; a point with one finite value has that value as its interval, a point with
@@ -226,7 +257,8 @@ def curve_band(values: ArrayLike, *, n_resamples: int = N_RESAMPLES, confidence:
     for j, column in enumerate(v.T):
         finite = column[np.isfinite(column)]
         if finite.size:
-            e = stratified_bootstrap([finite], lambda s: np.mean(s[0], axis=-1), n_resamples=n_resamples,
-                                     confidence=confidence, rng=gen)
+            e = stratified_bootstrap(
+                [finite], lambda s: np.mean(s[0], axis=-1), n_resamples=n_resamples, confidence=confidence, rng=gen
+            )
             mean[j], low[j], high[j] = e.value, e.low, e.high
     return Estimate(mean, low, high)

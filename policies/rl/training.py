@@ -115,8 +115,9 @@ class Greedy:
         return self.model.predict(observation, state=state, episode_start=episode_start, deterministic=True)
 
 
-def make_agent_env(rl: RLTask, dataset: Any, method: str, agent_hz: float = AGENT_HZ,
-                   base: TaskPolicy | None = None) -> gym.Env:
+def make_agent_env(
+    rl: RLTask, dataset: Any, method: str, agent_hz: float = AGENT_HZ, base: TaskPolicy | None = None
+) -> gym.Env:
     """The env the agent of ``method`` acts in, with the task's reset options applied (kept across resets)."""
     if method not in RESIDUAL_METHODS:
         return rl.make_env(dataset, AGENT_CONTROL, agent_hz)
@@ -145,9 +146,14 @@ def selection_score(rl: RLTask, validation: dict[str, float]) -> tuple[float, fl
     return validation["success_rate"], -metric if math.isfinite(metric) else -math.inf
 
 
-def learning_curve_callback(evaluate_now: Callable[[], dict[str, float]],
-                            validate_now: Callable[[], tuple[dict[str, float], tuple[float, float]]],
-                            snapshot: Callable[[], Any], every: int, total: int, quiet: bool):
+def learning_curve_callback(
+    evaluate_now: Callable[[], dict[str, float]],
+    validate_now: Callable[[], tuple[dict[str, float], tuple[float, float]]],
+    snapshot: Callable[[], Any],
+    every: int,
+    total: int,
+    quiet: bool,
+):
     """An SB3 callback: a tqdm bar (ETA) over ``total`` steps; every ``every`` env steps (and by ``add_row(0)``
     before training) a curve row ``{"env_steps", **evaluate_now(), "train_success_rate", "validation_<key>"...}``:
     the share of training episodes that ended in success since the previous row (NaN if none ended) and the
@@ -208,8 +214,9 @@ def thaw_actor_callback(at_step: int):
     return ThawActor()
 
 
-def make_model(method: str, env: gym.Env, demos: DemoReplay | None, steps: int, seed: int,
-               settings: SACSettings) -> tuple[Any, dict[str, Any]]:
+def make_model(
+    method: str, env: gym.Env, demos: DemoReplay | None, steps: int, seed: int, settings: SACSettings
+) -> tuple[Any, dict[str, Any]]:
     """The SB3 SAC of ``method``, warm-started as the module docstring says; also what the warm start did."""
     from stable_baselines3 import SAC
 
@@ -220,32 +227,55 @@ def make_model(method: str, env: gym.Env, demos: DemoReplay | None, steps: int, 
 
     s = settings
     n_demo = 0 if demos is None else len(demos.transitions["actions"])
-    common = {"env": env, "seed": seed, "verbose": 0, "batch_size": s.batch_size, "buffer_size": steps + n_demo + 1,
-              "train_freq": s.train_freq, "gradient_steps": s.gradient_steps,
-              "policy_kwargs": {"net_arch": list(s.net_arch), "optimizer_kwargs": {"fused": s.fused_adam}}}
+    common = {
+        "env": env,
+        "seed": seed,
+        "verbose": 0,
+        "batch_size": s.batch_size,
+        "buffer_size": steps + n_demo + 1,
+        "train_freq": s.train_freq,
+        "gradient_steps": s.gradient_steps,
+        "policy_kwargs": {"net_arch": list(s.net_arch), "optimizer_kwargs": {"fused": s.fused_adam}},
+    }
     notes: dict[str, Any] = {}
     if method == "scratch":
         return SAC("MultiInputPolicy", learning_starts=s.learning_starts, **common), notes
     if method in RESIDUAL_METHODS:
         beta = s.residual_beta if method == "residual" else 0.0
-        model = RegularizedSAC("MultiInputPolicy", learning_starts=0, ent_coef=s.residual_ent_coef,
-                               deviation_penalty=beta, actor_lr_scale=s.residual_actor_lr_scale, **common)
+        model = RegularizedSAC(
+            "MultiInputPolicy",
+            learning_starts=0,
+            ent_coef=s.residual_ent_coef,
+            deviation_penalty=beta,
+            actor_lr_scale=s.residual_actor_lr_scale,
+            **common,
+        )
         zero_mean_output(model)
         set_log_std(model, s.residual_log_std)
         return model, notes
     if demos is None:
         raise ValueError(f"method {method!r} needs demos")
     if method == "demo_replay":
-        model = SAC(LayerNormSACPolicy, learning_starts=s.learning_starts, replay_buffer_class=SymmetricReplayBuffer,
-                    replay_buffer_kwargs={"demo_fraction": s.demo_fraction, "demo_size": n_demo + 1},
-                    **{**common, "gradient_steps": round(s.utd * s.train_freq)})
+        model = SAC(
+            LayerNormSACPolicy,
+            learning_starts=s.learning_starts,
+            replay_buffer_class=SymmetricReplayBuffer,
+            replay_buffer_kwargs={"demo_fraction": s.demo_fraction, "demo_size": n_demo + 1},
+            **{**common, "gradient_steps": round(s.utd * s.train_freq)},
+        )
         notes["demo_transitions"] = model.replay_buffer.add_demos(demos.transitions)
         return model, notes
     if method == "bc":
         model = SAC("MultiInputPolicy", learning_starts=0, **common)
         notes["demo_transitions"] = seed_replay_buffer(model.replay_buffer, demos.transitions)
-        losses = behaviour_clone(model, demos.transitions["obs"], demos.transitions["actions"],
-                                 gradient_steps=s.bc_gradient_steps, log_std=s.bc_log_std, seed=seed)
+        losses = behaviour_clone(
+            model,
+            demos.transitions["obs"],
+            demos.transitions["actions"],
+            gradient_steps=s.bc_gradient_steps,
+            log_std=s.bc_log_std,
+            seed=seed,
+        )
         notes["bc_loss_first_last"] = [losses[0], losses[-1]]
         critic_burn_in(model, s.burn_in_steps)
         return model, notes
@@ -270,10 +300,20 @@ class TrainResult:
         return asdict(self)
 
 
-def train_agent(rl: RLTask, method: str, dataset: Any, steps: int, seed: int = 0, eval_every: int = 5000,
-                eval_episodes: int = 5, agent_hz: float = AGENT_HZ, base: TaskPolicy | None = None,
-                checkpoint: Path | None = None, settings: SACSettings | None = None,
-                quiet: bool = False) -> TrainResult:
+def train_agent(
+    rl: RLTask,
+    method: str,
+    dataset: Any,
+    steps: int,
+    seed: int = 0,
+    eval_every: int = 5000,
+    eval_episodes: int = 5,
+    agent_hz: float = AGENT_HZ,
+    base: TaskPolicy | None = None,
+    checkpoint: Path | None = None,
+    settings: SACSettings | None = None,
+    quiet: bool = False,
+) -> TrainResult:
     """Train ``method`` for ``steps`` agent steps on ``rl``'s task (see the module docstring).
 
     Args:

@@ -187,8 +187,10 @@ class TaskCard:
             object.__setattr__(self, "main_policies", (names[0],))
         unknown = [n for n in self.main_policies if n not in names]
         if unknown or len(set(self.main_policies)) != len(self.main_policies):
-            raise ValueError(f"TaskCard {self.key}: main_policies {list(self.main_policies)} must be distinct names "
-                             f"of its policies {names}")
+            raise ValueError(
+                f"TaskCard {self.key}: main_policies {list(self.main_policies)} must be distinct names "
+                f"of its policies {names}"
+            )
         if self.rl is not None and self.rl.base not in names:
             raise ValueError(f"TaskCard {self.key}: RL base {self.rl.base!r} is not one of its policies {names}")
         if self.bench.workload is not None and not self.bench.workload_rates:

@@ -187,8 +187,9 @@ def run_table2(context: Context, n_side: int | None = None, scales: Sequence[flo
             rows.append(Row(controller, variant, len(grid), ours, paper_metrics(PAPER_TABLE2[controller]), extra))
             if controller == "C":
                 _plot_fig15(context, policy, data, episodes, scale)
-        teacher = evaluate_teacher(_grid_spec("C", grid), len(grid), context.seed, context.robot,
-                                   context.variant(variant))
+        teacher = evaluate_teacher(
+            _grid_spec("C", grid), len(grid), context.seed, context.robot, context.variant(variant)
+        )
         rows.append(Row("teacher", variant, len(grid), row_metrics(teacher.per_episode)))
     return rows
 

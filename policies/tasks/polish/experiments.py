@@ -56,9 +56,7 @@ def _tracking(policy: PolishPolicy) -> Any:
     return on_step
 
 
-def _row(
-    ctx: Context, label: str, ev: Evaluation, traces: list[list[tuple]] | None, episodes: int, paper: dict
-) -> Row:
+def _row(ctx: Context, label: str, ev: Evaluation, traces: list[list[tuple]] | None, episodes: int, paper: dict) -> Row:
     ours = {key: ev.metrics[source] for key, source in METRICS.items()} | {"success_rate": ev.success_rate}
     if traces is not None:
         bands = [np.mean(np.abs(t[:, 1] - t[:, 3]) <= 3 * t[:, 4]) for t in map(np.asarray, traces) if len(t)]
