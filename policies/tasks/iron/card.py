@@ -23,47 +23,22 @@ Settings (seed 001 leaves them to the user; each is ours):
 
 from __future__ import annotations
 
-import functools
-
-from policies.skills.pd_mixture_force_profile.fit import fit_policy
 from policies.tasks.card import PolicySpec, RLSettings, TaskCard
 from policies.tasks.iron.experiments import EXPERIMENTS, METRICS, TASK
+from policies.tasks.pd_mixture_specs import policy_pair
 
 CONTROL_HZ = 125.0  # the teachers' rate (demos.iron_teacher.RATE_HZ)
 STIFFNESS_ROT = 60.0  # N m/rad: the teacher's replay (demos.iron_teacher.REPLAY_ROT_STIFFNESS)
 FIT_OPTIONS = {"n_states": 40, "k_range": (600.0, 1000.0), "force_k_range": (100.0, 1000.0), "beta_f": 3.0}
-DATASETS = ("iron_positional", "iron")
-
-
-def _spec(name: str, use_force: bool, description: str) -> PolicySpec:
-    fit = functools.partial(
-        fit_policy,
-        positional="iron_positional",
-        force="iron",
-        use_force=use_force,
-        control_hz=CONTROL_HZ,
-        stiffness_rot=STIFFNESS_ROT,
-        **FIT_OPTIONS,
-    )
-    return PolicySpec(
-        task=TASK,
-        name=name,
-        fit=fit,
-        control="impedance",
-        control_hz=CONTROL_HZ,
-        description=description,
-        datasets=DATASETS,
-        quick_episodes=1,
-    )
-
-
-POLICIES: tuple[PolicySpec, ...] = (
-    _spec(
-        "position_force",
-        True,
-        "seed 001 eqs. 1-9: PD mixture with stiffness from the demos (eq. 4) + force DMP and envelope (eqs. 6-7)",
-    ),
-    _spec("position_only", False, "seed 001 eqs. 1-4 and 9 without F^F: the positional profile alone (sec. 3.3)"),
+POLICIES: tuple[PolicySpec, ...] = policy_pair(
+    TASK,
+    "iron_positional",
+    "iron",
+    CONTROL_HZ,
+    STIFFNESS_ROT,
+    FIT_OPTIONS,
+    "seed 001 eqs. 1-4 and 9 without F^F: the positional profile alone (sec. 3.3)",
+    quick_episodes=1,
 )
 
 CARD = TaskCard(

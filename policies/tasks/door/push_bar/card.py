@@ -13,45 +13,20 @@ profile alone does not unlatch it); ``force_k_range`` [100, 1000] 1/s^2; envelop
 
 from __future__ import annotations
 
-import functools
-
 from demos.door_teacher import K_RANGE, PUSH_BAR_HZ, REPLAY_ROT_STIFFNESS
-from policies.skills.pd_mixture_force_profile.fit import fit_policy
 from policies.tasks.card import PolicySpec, RLSettings, TaskCard
 from policies.tasks.door.push_bar.experiments import DOOR_PUSH_BAR, METRICS, TASK
+from policies.tasks.pd_mixture_specs import policy_pair
 
 FIT_OPTIONS = {"n_states": 20, "k_range": K_RANGE, "force_k_range": (100.0, 1000.0), "beta_f": 3.0}
-DATASETS = ("door_push_bar_positional", "door_push_bar")
-
-
-def _spec(name: str, use_force: bool, description: str) -> PolicySpec:
-    fit = functools.partial(
-        fit_policy,
-        positional="door_push_bar_positional",
-        force="door_push_bar",
-        use_force=use_force,
-        control_hz=PUSH_BAR_HZ,
-        stiffness_rot=REPLAY_ROT_STIFFNESS,
-        **FIT_OPTIONS,
-    )
-    return PolicySpec(
-        task=TASK,
-        name=name,
-        fit=fit,
-        control="impedance",
-        control_hz=PUSH_BAR_HZ,
-        description=description,
-        datasets=DATASETS,
-    )
-
-
-POLICIES: tuple[PolicySpec, ...] = (
-    _spec(
-        "position_force",
-        True,
-        "seed 001 eqs. 1-9: PD mixture with stiffness from the demos (eq. 4) + force DMP and envelope (eqs. 6-7)",
-    ),
-    _spec("position_only", False, "seed 001 eqs. 1-4 and 9 without F^F: stalls at the latched bar (sec. 3.4)"),
+POLICIES: tuple[PolicySpec, ...] = policy_pair(
+    TASK,
+    "door_push_bar_positional",
+    "door_push_bar",
+    PUSH_BAR_HZ,
+    REPLAY_ROT_STIFFNESS,
+    FIT_OPTIONS,
+    "seed 001 eqs. 1-4 and 9 without F^F: stalls at the latched bar (sec. 3.4)",
 )
 
 CARD = TaskCard(
