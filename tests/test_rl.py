@@ -324,3 +324,10 @@ def test_rl_compare_runs_methods_beside_the_lfd_policy_and_the_teacher_and_resum
     with pytest.raises(SystemExit, match="other settings"):
         rl_compare.main([*argv[:7], "--steps", "40", *argv[9:-4]])
     assert len(trained) == 3
+
+
+def test_the_base_is_fitted_from_every_recording_its_fit_reads():
+    iron = rl_task("iron")
+    assert iron.spec.datasets == ("iron_positional", "iron")
+    with pytest.raises(ValueError, match="missing \\['iron_positional'\\]"):
+        iron.fit_base({"iron": object()})

@@ -73,6 +73,8 @@ def main(argv: list[str] | None = None) -> dict:
         import policies
 
         base = policies.load(args.base)
+    elif args.method in RESIDUAL_METHODS:  # the base from every recording its fit reads, all under --data
+        base = rl.fit_base({key: load_dataset(TEACHERS[key].dataset_id, args.data) for key in rl.spec.datasets})
     result = train_agent(
         rl,
         args.method,

@@ -64,6 +64,21 @@ def _dataset(c: Comparison) -> Any:
     return cached_dataset(c.data_root, c.task, c.robot, c.demos, 0, quiet=True)
 
 
+def _base_datasets(c: Comparison) -> dict[str, Any]:
+    """Every recording the base's fit reads: the task's own (``c.demos`` demos) and any other of its spec's
+    ``datasets`` at the paper's number (Iron's and the push-bar Door's positional demos)."""
+    from demos.teachers import TEACHERS
+    from policies.experiments import cached_dataset
+
+    keys = rl_task(c.task).spec.datasets
+    return {
+        key: _dataset(c)
+        if key == c.task
+        else cached_dataset(c.data_root, key, c.robot, TEACHERS[key].paper_episodes, 0, quiet=True)
+        for key in keys
+    }
+
+
 def run_files(c: Comparison, method: str, seed: int) -> tuple[Path, Path]:
     """Where run (``method``, ``seed``) keeps its SB3 checkpoint (``.zip``) and its train.py JSON object."""
     stem = c.work_dir / f"{c.task}-{method}-seed{seed}"
@@ -143,7 +158,7 @@ def compare(c: Comparison, backend: Any, quiet: bool = False, overwrite: bool = 
     if any(finished.values()) and base_file.exists():  # resuming: the base the finished runs corrected
         base = policies.load(base_file)
     else:
-        base = rl.fit_base(dataset, seed=0)
+        base = rl.fit_base(_base_datasets(c), seed=0)
         base_file = policies.save(base, base_file, label=rl.spec.key)
     todo = [cell for cell in cells if finished.get(cell) is None]
     trained = dict(

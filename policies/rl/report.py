@@ -11,8 +11,8 @@ run never reached it within its budget of N env steps).
 The main metric is the first of the task's card's ``metrics`` (:func:`policies.tasks.registry.card`), or, when the
 runs do not carry that key (files from before a card's keys changed, a task without a card), the first metric the
 runs' ``final`` holds after ``success_rate`` (train.py writes them in the card's order), with a note. Its direction
-(:func:`higher_is_better`): keys ending in ``_rate`` or ``_fraction`` are in [0, 1] and higher is better
-(docs/design.md "Result files"); every other key (an RMSE, a time, an error, a force) is lower-is-better.
+(:func:`policies.tasks.card.higher_is_better`): keys ending in ``_rate`` or ``_fraction`` are in [0, 1] and higher
+is better (docs/design.md "Result files"); every other key (an RMSE, a time, an error, a force) is lower-is-better.
 
 Aggregate (Agarwal et al. 2021, :mod:`policies.rl.statistics`): each run's score is its kept model's main metric
 (``final``, the validation-selected model on the evaluation episodes) normalised between scratch's mean ``final``
@@ -39,6 +39,7 @@ import numpy as np
 from force_envs.atomic_file import atomic_open, write_json, write_text
 from policies.rl import statistics as st
 from policies.rl.compare import steps_to_reach
+from policies.tasks.card import higher_is_better
 
 #: Env steps of the markdown table's columns.
 AT_STEPS = (0, 10_000, 25_000, 50_000)
@@ -47,11 +48,6 @@ TEACHER_SHARE = 0.8
 #: The aggregate entry of the LfD line (and the label of the reference of ``p_beats_lfd``).
 LFD = "lfd"
 SCRATCH = "scratch"
-
-
-def higher_is_better(metric: str) -> bool:
-    """The direction of a metric key: ``_rate`` / ``_fraction`` keys are higher-is-better, all others lower."""
-    return metric.endswith(("_rate", "_fraction"))
 
 
 def method_label(method: str, demos: int | None) -> str:

@@ -40,9 +40,14 @@ class RLTask:
         make = self.card.rl.reset_options
         return None if make is None else make(dataset, control_hz)
 
-    def fit_base(self, dataset: Any, seed: int = 0) -> Any:
-        """The base LfD policy fitted on ``dataset`` with its registered fit."""
-        return self.spec.fit({key: dataset for key in self.spec.datasets}, seed=seed)
+    def fit_base(self, datasets: Mapping[str, Any], seed: int = 0) -> Any:
+        """The base LfD policy fitted with its registered fit on ``datasets``, by teacher key: every key of the
+        spec's ``datasets`` (Iron's and the push-bar Door's fits read a positional and a force recording); a
+        ``ValueError`` naming the missing ones otherwise."""
+        missing = [key for key in self.spec.datasets if key not in datasets]
+        if missing:
+            raise ValueError(f"{self.spec.key}'s fit reads the datasets {list(self.spec.datasets)}; missing {missing}")
+        return self.spec.fit({key: datasets[key] for key in self.spec.datasets}, seed=seed)
 
     def make_env(self, dataset: Any, control: str, control_hz: float) -> gym.Env:
         """The task's env as the demos were recorded (robot, variant), in ``control`` mode at ``control_hz``, with

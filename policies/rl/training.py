@@ -59,6 +59,7 @@ from policies.rl.demos import DemoReplay, replay_demos, seed_replay_buffer
 from policies.rl.resample import AGENT_HZ
 from policies.rl.residual import ResidualWrapper
 from policies.rl.setup import RLTask
+from policies.tasks.card import higher_is_better
 
 METHODS = ("scratch", "bc", "demo_replay", "residual", "residual_nopenalty")
 #: The methods that train a residual on the task's LfD policy (they need a base policy).
@@ -140,10 +141,14 @@ def evaluate(policy: Any, env: gym.Env, rl: RLTask, episodes: int, validation: b
 
 
 def selection_score(rl: RLTask, validation: dict[str, float]) -> tuple[float, float]:
-    """The model-selection score of a validation result (larger is better): (success rate, minus the task's first
-    metric; a NaN metric, e.g. a completion time with no success, counts as the worst)."""
-    metric = validation[next(iter(rl.metrics))]
-    return validation["success_rate"], -metric if math.isfinite(metric) else -math.inf
+    """The model-selection score of a validation result (larger is better): (success rate, the task's first metric
+    signed by its direction, :func:`policies.tasks.card.higher_is_better`; a NaN metric, e.g. a completion time
+    with no success, counts as the worst)."""
+    key = next(iter(rl.metrics))
+    metric = validation[key]
+    if not math.isfinite(metric):
+        return validation["success_rate"], -math.inf
+    return validation["success_rate"], metric if higher_is_better(key) else -metric
 
 
 def learning_curve_callback(
@@ -325,7 +330,8 @@ def train_agent(
         eval_every: env steps between curve rows (plus one at 0 and one at the end).
         eval_episodes: deterministic evaluation episodes per row.
         agent_hz: the agent's rate (Hz).
-        base: the residual's LfD policy (fitted from ``dataset`` with its registered fit when ``None``).
+        base: the residual's LfD policy (when ``None``, fitted from ``dataset`` with its registered fit, which
+            must read no other recording: :meth:`RLTask.fit_base`).
         checkpoint: where to save the SB3 model (``.zip``; the kept, validation-best parameters), or ``None``.
         settings: SAC settings (default :class:`SACSettings`).
     """
@@ -336,7 +342,7 @@ def train_agent(
     settings = settings or SACSettings()
     t0 = time.perf_counter()
     if method in RESIDUAL_METHODS and base is None:
-        base = rl.fit_base(dataset, seed)
+        base = rl.fit_base({rl.task: dataset}, seed)  # a fit that reads other recordings too needs them: pass base
     env = make_agent_env(rl, dataset, method, agent_hz, base)
     eval_env = make_agent_env(rl, dataset, method, agent_hz, base)
     demos = None
