@@ -280,12 +280,16 @@ def test_controller_on_a_spring_surface_tracks_the_force_and_the_path():
     assert restarted.phase == APPROACH
 
 
-def test_constant_force_on_polish_env_tracks_the_force():
-    """Polish-v0 (floating robot, impedance mode): the eq. 9 loop holds a hand-set force while moving."""
+@pytest.mark.parametrize("biased", [False, True])
+def test_constant_force_on_polish_env_tracks_the_force(biased):
+    """Polish-v0 (floating robot, impedance mode): the eq. 9 loop holds a hand-set force while moving; with a
+    sensor biased by ~2 N per axis as well (the policy's tare removes it: without, it pressed the bias too)."""
     gym = pytest.importorskip("gymnasium")
     import force_envs  # noqa: F401
+    from force_envs.ft_sensor import FTNoise
 
-    env = gym.make("force_envs/Polish-v0", robot="floating", control="impedance", control_hz=125)
+    noise = FTNoise(bias_std=(2.0, 2.0, 2.0, 0.1, 0.1, 0.1)) if biased else None
+    env = gym.make("force_envs/Polish-v0", robot="floating", control="impedance", control_hz=125, ft_noise=noise)
     policy = PolishPolicy(None, [0.03, 9.0, 0.5], use_map=False)
     obs, _ = env.reset(seed=0, options={"path_angle": 60.0})
     state, forces, contact = None, [], []

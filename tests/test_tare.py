@@ -86,3 +86,17 @@ def test_lowpass_gain_and_smoothing_match_their_closed_forms():
     assert 0.05 < a < 1.0 and 2.0 * lowpass_noise_gain(a) == pytest.approx(0.7)
     assert smoothing_for(0.7, 0.5, alpha_min=0.05) == 1.0  # quiet enough: no filter
     assert smoothing_for(0.1, 5.0, alpha_min=0.05) == 0.05  # not reachable: the strongest allowed
+
+
+def test_recording_offset_is_the_mean_of_the_first_window():
+    from policies.models.tare import recording_offset
+
+    t = np.arange(10) * 0.1
+    wrench = np.zeros((10, 6))
+    wrench[:3] = [1.0, 2.0, 3.0, 0.1, 0.2, 0.3]  # the still start: 0, 0.1, 0.2 s
+    wrench[3:] = 50.0  # contact later on
+    np.testing.assert_allclose(recording_offset(wrench, t, 0.2), [1.0, 2.0, 3.0, 0.1, 0.2, 0.3])
+    with pytest.raises(ValueError, match="as many times"):
+        recording_offset(wrench, t[:5], 0.2)
+    with pytest.raises(ValueError, match=">= 0"):
+        recording_offset(wrench, t, float("nan"))
