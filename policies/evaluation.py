@@ -89,11 +89,16 @@ def evaluate_policy(
 
 
 class _FinalInfos(gym.Wrapper):
-    """Keeps the final ``info`` of every episode stepped through it."""
+    """Keeps the final ``info`` of every episode stepped through it; adds ``reset_options`` to every reset's options
+    (the reset's own win)."""
 
-    def __init__(self, env: gym.Env) -> None:
+    def __init__(self, env: gym.Env, reset_options: Mapping[str, Any] | None = None) -> None:
         super().__init__(env)
         self.finals: list[dict[str, Any]] = []
+        self._options = dict(reset_options or {})
+
+    def reset(self, *, seed: int | None = None, options: Mapping[str, Any] | None = None):
+        return self.env.reset(seed=seed, options={**self._options, **dict(options or {})} or None)
 
     def step(self, action):
         obs, reward, terminated, truncated, info = self.env.step(action)
@@ -108,14 +113,17 @@ def evaluate_teacher(
     seed: int = 0,
     robot: str = "jaco",
     env_kwargs: Mapping[str, Any] | None = None,
+    reset_options: Mapping[str, Any] | None = None,
 ) -> Evaluation:
     """The task's scripted teacher on the episodes ``spec`` is evaluated on (``spec.teacher``, else
     ``demos.teachers.record``): the metrics of the demonstrations it records (two-phase teachers: the recorded
-    phase). ``env_kwargs`` are the variant's ``gym.make`` keywords beyond the teacher's own."""
+    phase). ``env_kwargs`` are the variant's ``gym.make`` keywords beyond the teacher's own; ``reset_options`` are
+    added to every reset of the recorded env (seed 003's demonstration ``reference``, so the teacher's episodes get
+    the RMSE against the demonstrations the policy is measured by)."""
     kwargs = {**dict(spec.env_kwargs), **dict(env_kwargs or {})}
     teach = spec.teacher if spec.teacher is not None else functools.partial(record, spec.task)
     run, env, _ = teach(robot, episodes, seed, kwargs)
-    wrapped = _FinalInfos(env)
+    wrapped = _FinalInfos(env, reset_options)
     try:
         run(wrapped)
     finally:

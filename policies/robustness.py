@@ -25,8 +25,8 @@ controller argument and are fitted each), and each policy and the teacher run :d
 reuses a demonstration's seed) with the policy's own evaluation settings: its ``env_kwargs`` (a moved button), its
 ``reset_options`` (Polish's held-out paths) and the task's per-episode options (seed 003's demonstration reference,
 :attr:`~policies.tasks.card.RLSettings.reset_options`). The teacher runs on the first main policy's settings
-(``PolicySpec.teacher`` where it has one, e.g. Polish's held-out paths); it is not given the reference, so an RMSE
-against the demonstrations is NaN on its rows.
+(``PolicySpec.teacher`` where it has one, e.g. Polish's held-out paths) with the task's per-episode options too, so
+its new demonstrations are measured against the recorded ones as the policies are.
 
 Rows (docs/design.md "Result files"): ``label`` ``<task>/<policy>|<condition>`` (``<task>/teacher|<condition>``),
 ``variant`` the condition's keywords, ``ours`` ``success_rate``, ``success_ci_low``, ``success_ci_high`` (the 95 %
@@ -135,12 +135,18 @@ def _datasets(context: Context, specs: Sequence[PolicySpec]) -> dict[str, Any]:
     return out
 
 
+def task_options(card: TaskCard, spec: PolicySpec, datasets: Mapping[str, Any]) -> dict[str, Any]:
+    """The task's per-episode reset options (``card.rl.reset_options``, e.g. seed 003's demonstration reference)
+    for ``spec`` on ``datasets``; empty where the task has none."""
+    if card.rl is None or card.rl.reset_options is None:
+        return {}
+    return dict(card.rl.reset_options(datasets[card.key], spec.control_hz) or {})
+
+
 def evaluation_spec(card: TaskCard, spec: PolicySpec, datasets: Mapping[str, Any]) -> PolicySpec:
-    """``spec`` with the task's per-episode options (``card.rl.reset_options``, e.g. the demonstration reference)
-    added to its own ``reset_options`` (its own win)."""
-    base: dict[str, Any] = {}
-    if card.rl is not None and card.rl.reset_options is not None:
-        base = dict(card.rl.reset_options(datasets[card.key], spec.control_hz))
+    """``spec`` with the task's per-episode options (:func:`task_options`) added to its own ``reset_options`` (its
+    own win)."""
+    base = task_options(card, spec, datasets)
     if not base:
         return spec
     own = spec.reset_options
@@ -179,7 +185,14 @@ def task_rows(context: Context, card: TaskCard, condition_name: str, episodes: i
             quiet=context.quiet,
         )
         rows.append(_row(card, spec.name, condition_name, evaluation, episodes))
-    teacher = evaluate_teacher(evaluation_spec(card, specs[0], datasets), episodes, seed, context.robot, run.variant())
+    teacher = evaluate_teacher(
+        evaluation_spec(card, specs[0], datasets),
+        episodes,
+        seed,
+        context.robot,
+        run.variant(),
+        task_options(card, specs[0], datasets),
+    )
     rows.append(_row(card, "teacher", condition_name, teacher, episodes))
     return rows
 

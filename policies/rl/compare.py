@@ -137,9 +137,12 @@ def lfd_line(rl: RLTask, dataset: Any, base: Any, episodes: int) -> dict[str, fl
         env.close()
 
 
-def teacher_line(rl: RLTask, robot: str, episodes: int) -> dict[str, float]:
-    """The scripted teacher on the evaluation seeds: its success and the metrics it reports."""
-    ev = evaluate_teacher(rl.spec, episodes, seed=EVAL_SEED, robot=robot)
+def teacher_line(rl: RLTask, dataset: Any, robot: str, episodes: int) -> dict[str, float]:
+    """The scripted teacher on the evaluation seeds, with the task's reset options (seed 003's demonstration
+    reference from ``dataset``, so its RMSE is measured as the agents' is): its success and the metrics it
+    reports."""
+    options = rl.reset_options(dataset, rl.spec.control_hz)
+    ev = evaluate_teacher(rl.spec, episodes, seed=EVAL_SEED, robot=robot, reset_options=options)
     return {"success_rate": ev.success_rate, **{k: ev.metrics.get(v, math.nan) for k, v in rl.metrics.items()}}
 
 
@@ -173,7 +176,7 @@ def compare(c: Comparison, backend: Any, quiet: bool = False, overwrite: bool = 
         "task": c.task,
         "runs": runs,
         "lfd": {"policy": rl.spec.key, **lfd_line(rl, dataset, base, c.eval_episodes)},
-        "teacher": teacher_line(rl, c.robot, c.eval_episodes),
+        "teacher": teacher_line(rl, dataset, c.robot, c.eval_episodes),
     }
 
 
