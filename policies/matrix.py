@@ -172,14 +172,27 @@ def _fit(
 
 
 def _evaluate(
-    policy_file: str, task: str, name: str, condition: str, seed: int, episodes: int, robot: str
+    policy_file: str,
+    task: str,
+    name: str,
+    condition: str,
+    seed: int,
+    episodes: int,
+    robot: str,
+    data_root: str,
+    demos: int,
+    options: tuple,
 ) -> dict[str, Any]:
     import policies
     from policies.evaluation import evaluate_policy
+    from policies.experiments import cached_dataset
     from policies.robustness import condition as keywords
-    from policies.tasks.registry import get_policy
+    from policies.robustness import evaluation_spec
+    from policies.tasks.registry import card
 
-    spec = get_policy(task, name)
+    # the task's per-episode options (seed 003's demonstration reference) come from its own recording
+    own = {task: cached_dataset(Path(data_root), task, robot, demos, 0, keywords(condition), True, **dict(options))}
+    spec = evaluation_spec(card(task), card(task).policy(name), own)
     ev, _ = evaluate_policy(
         spec,
         policies.load(policy_file),
@@ -240,7 +253,7 @@ def run_sweep(sweep: Sweep, backend: Backend, quiet: bool = False) -> list[dict[
         quiet,
     )
     cells = [
-        (f, s.task, s.name, c, seed, sweep.episodes, sweep.robot)
+        (f, s.task, s.name, c, seed, sweep.episodes, sweep.robot, data, *sizes[(s.task, s.task)])
         for f, (s, c) in zip(files, fits, strict=True)
         for seed in range(sweep.seeds)
     ]

@@ -36,7 +36,9 @@ def _run(tmp_path, data, *backend: str) -> dict:
             *backend,
         ]
     )
-    assert out.with_suffix(".md").read_text().startswith("| task | policy | condition | seed |")
+    table = out.with_suffix(".md").read_text()
+    assert table.startswith("| task | policy | condition | seed |")
+    assert "nan" not in table  # the RMSEs against the demonstrations: the cells get the task's reference
     return json.loads(out.read_text())
 
 
