@@ -88,15 +88,18 @@ def test_lowpass_gain_and_smoothing_match_their_closed_forms():
     assert smoothing_for(0.1, 5.0, alpha_min=0.05) == 0.05  # not reachable: the strongest allowed
 
 
-def test_recording_offset_is_the_mean_of_the_first_window():
+def test_recording_offset_is_the_mean_of_the_window_after_the_settle():
     from policies.models.tare import recording_offset
 
     t = np.arange(10) * 0.1
     wrench = np.zeros((10, 6))
-    wrench[:3] = [1.0, 2.0, 3.0, 0.1, 0.2, 0.3]  # the still start: 0, 0.1, 0.2 s
-    wrench[3:] = 50.0  # contact later on
+    wrench[0] = 9.0  # the reset's transient: left out
+    wrench[1:4] = [1.0, 2.0, 3.0, 0.1, 0.2, 0.3]  # the still start: 0.1, 0.2, 0.3 s
+    wrench[4:] = 50.0  # contact later on
     np.testing.assert_allclose(recording_offset(wrench, t, 0.2), [1.0, 2.0, 3.0, 0.1, 0.2, 0.3])
     with pytest.raises(ValueError, match="as many times"):
         recording_offset(wrench, t[:5], 0.2)
     with pytest.raises(ValueError, match=">= 0"):
         recording_offset(wrench, t, float("nan"))
+    with pytest.raises(ValueError, match="no sample"):
+        recording_offset(wrench[:1], t[:1], 0.2)

@@ -117,14 +117,19 @@ def smoothing_for(threshold: float, noise: float, alpha_min: float) -> float:
     return max(alpha_min, 2.0 * r2 / (1.0 + r2))
 
 
-def recording_offset(wrench: np.ndarray, time: np.ndarray, window: float) -> np.ndarray:
-    """The sensor offset of a recorded demonstration: the mean of ``wrench`` (N, C) over its first ``window`` s
-    (``time`` (N,) s), where the tool is still in free space; what a robot's start-up tare subtracts. A fitting
-    function takes it off the recorded wrench so that a demonstration recorded with a biased sensor teaches the force
-    the tool pressed with, not that force plus the bias (the policy tares its own sensor the same way)."""
+def recording_offset(wrench: np.ndarray, time: np.ndarray, window: float, settle: float = 0.1) -> np.ndarray:
+    """The sensor offset of a recorded demonstration: the mean of ``wrench`` (N, C) over ``window`` s after its
+    first ``settle`` s (``time`` (N,) s), while the tool is still in free space; what a robot's start-up tare
+    subtracts. ``settle`` leaves out the reset's transient (the arm settles onto its controller in the first
+    ~0.1 s: up to ~0.9 N of inertial force on an ideal sensor). A fitting function takes the offset off the
+    recorded wrench so that a demonstration recorded with a biased sensor teaches the force the tool pressed with,
+    not that force plus the bias (the policy tares its own sensor the same way)."""
     w, t = np.asarray(wrench, dtype=float), np.asarray(time, dtype=float).reshape(-1)
     if len(w) != len(t) or len(t) == 0:
         raise ValueError(f"a recording needs as many times as wrench samples (> 0), got {len(t)} and {len(w)}")
-    if not window >= 0.0:
-        raise ValueError(f"the tare window must be >= 0 s, got {window!r}")
-    return w[t <= t[0] + window].mean(axis=0)
+    if not (window >= 0.0 and settle >= 0.0):
+        raise ValueError(f"the tare window and settle time must be >= 0 s, got {window!r} and {settle!r}")
+    inside = (t >= t[0] + settle) & (t <= t[0] + settle + window)
+    if not inside.any():
+        raise ValueError(f"the recording ({t[-1] - t[0]:.3g} s) has no sample in its tare window")
+    return w[inside].mean(axis=0)

@@ -19,9 +19,12 @@ import numpy as np
 
 from force_envs.control.admittance import ContactDetector
 from force_envs.control.normal_estimator import SurfaceNormalEstimator
+from policies.models.tare import recording_offset
 
 #: The teaching controller's estimator gains (``TeachingController`` default): gamma_n, beta_n (1/s).
 ESTIMATOR_GAMMA, ESTIMATOR_BETA = 8000.0, 1.0
+#: s at the start of the demonstration whose mean force is the sensor's offset (:func:`demo_from_episode`).
+TARE_TIME = 0.2
 
 
 @dataclass(frozen=True)
@@ -93,7 +96,11 @@ def demo_from_episode(observations: dict[str, np.ndarray]) -> GlueDemo:
     """Segment one recorded episode (Minari ``observations``: per-key stacks, the reset observation first).
 
     The teacher acted on observation ``k`` at step ``k``; the final observation (after the last action) is
-    dropped so every sample is one the controller saw.
+    dropped so every sample is one the controller saw. The logged force is tared by its first :data:`TARE_TIME`
+    (the tool starts in free air; :func:`policies.models.tare.recording_offset`), as the teacher's own detector
+    saw it zeroed (:class:`demos.teaching.FeltWrench`): replayed on a biased log (``ft_noise="paper"``, the UR10e's
+    2.75 N bias std) the CUSUM fired on the bias 12 ms into the demonstration, and the 6-sample approach DMP it left
+    diverged at once.
 
     Raises:
         ValueError: when the demonstration never detects a contact.
@@ -105,6 +112,7 @@ def demo_from_episode(observations: dict[str, np.ndarray]) -> GlueDemo:
     quat = np.asarray(observations["tcp_quat"], dtype=float)[:n]
     velocity = np.asarray(observations["tcp_linvel"], dtype=float)[:n]
     force = np.asarray(observations["wrench_world"], dtype=float)[:n, :3]
+    force = force - recording_offset(force, time[:n], TARE_TIME)
     flags, normals = contact_and_normals(velocity, force, dt)
     if not flags.any():
         raise ValueError("the demonstration never touches the workpiece (no CUSUM contact detection)")
