@@ -28,6 +28,10 @@ reuses a demonstration's seed) with the policy's own evaluation settings: its ``
 (``PolicySpec.teacher`` where it has one, e.g. Polish's held-out paths) with the task's per-episode options too, so
 its new demonstrations are measured against the recorded ones as the policies are.
 
+A policy whose fit refuses a condition's recordings (a ``ValueError``: BoxPick's touch thresholds when the
+recorded touches do not stand out of the recorded noise) gets success 0 of the cell's episodes, a NaN metric and
+the fit's message as the row's ``fit_error``: the method failed there, and the other cells still run.
+
 Rows (docs/design.md "Result files"): ``label`` ``<task>/<policy>|<condition>`` (``<task>/teacher|<condition>``),
 ``variant`` the condition's keywords, ``ours`` ``success_rate``, ``success_ci_low``, ``success_ci_high`` (the 95 %
 Wilson score interval, :func:`wilson_interval`) and the task's main metric (its card's first ``metrics`` entry, the
@@ -161,6 +165,15 @@ def _row(card: TaskCard, name: str, condition_name: str, evaluation: Evaluation,
     return Row(f"{card.key}/{name}|{condition_name}", condition(condition_name), episodes, ours)
 
 
+def _unfitted_row(card: TaskCard, name: str, condition_name: str, episodes: int, error: Exception) -> Row:
+    """The row of a policy whose fit refused this condition's recordings: success 0 of ``episodes`` (the robot
+    program cannot be made, so no episode succeeds), the main metric NaN, the fit's message as ``fit_error``."""
+    low, high = wilson_interval(0, episodes)
+    ours = {"success_rate": 0.0, "success_ci_low": low, "success_ci_high": high, next(iter(card.metrics)): math.nan}
+    label = f"{card.key}/{name}|{condition_name}"
+    return Row(label, condition(condition_name), episodes, ours, {}, {"fit_error": str(error)})
+
+
 def task_rows(context: Context, card: TaskCard, condition_name: str, episodes: int) -> list[Row]:
     """One task's rows under one condition: its main policies, then its teacher (module docstring)."""
     run = dataclasses.replace(context, env_kwargs=condition(condition_name))
@@ -173,7 +186,11 @@ def task_rows(context: Context, card: TaskCard, condition_name: str, episodes: i
         identity = _fit_identity(spec)
         policy = next((p for i, p in fits if i == identity), None)
         if policy is None:
-            policy = spec.fit_from(datasets, seed=context.seed)
+            try:
+                policy = spec.fit_from(datasets, seed=context.seed)
+            except ValueError as error:  # the method cannot learn from these recordings: a result, not a crash
+                rows.append(_unfitted_row(card, spec.name, condition_name, episodes, error))
+                continue
             fits.append((identity, policy))
         evaluation, _ = evaluate_policy(
             evaluation_spec(card, spec, datasets),

@@ -196,3 +196,21 @@ def test_the_matrix_has_a_condition_axis(data_root, tmp_path, made):
     assert table.startswith("| task | policy | condition | seed |") and "| paper_sensor |" in table
     with pytest.raises(ValueError, match="unknown sensing condition"):
         run_sweep(Sweep((TASK,), None, 1, 1, "floating", data_root, tmp_path, conditions=("noisy",)), LocalBackend(1))
+
+
+def test_a_fit_that_refuses_its_recordings_is_a_failed_cell_not_a_crash(data_root, monkeypatch):
+    import dataclasses as dc
+
+    from policies.robustness import task_rows
+
+    door = card(TASK)
+
+    def refuse(datasets, seed=0):
+        raise ValueError("no contact threshold separates them")
+
+    broken = dc.replace(door, policies=tuple(dc.replace(p, fit=refuse) for p in door.policies))
+    ctx = Context(quick=True, data_root=data_root, robot="floating", quiet=True)
+    failed, teacher = task_rows(ctx, broken, "ideal", 1)
+    assert failed.label == f"{TASK}/hsmm|ideal" and failed.ours["success_rate"] == 0.0
+    assert math.isnan(failed.ours["rmse_force_n"]) and "separates" in failed.extra["fit_error"]
+    assert teacher.label == f"{TASK}/teacher|ideal" and teacher.ours["success_rate"] == 1.0
