@@ -51,6 +51,8 @@ class Context:
             2.0}``; empty, the default: the env's defaults, an ideal sensor and nominal dynamics). Experiments
             never read it directly: they pass every env's keywords through :meth:`variant` and record through
             :meth:`dataset`, and each row's ``variant`` comes from :meth:`variant` too, so it names the condition.
+        tasks: the task cards a cross-task experiment (``robustness``) runs; ``None``, the default: its own default
+            set. A single-task experiment refuses it (``force-envs reproduce --tasks``).
     """
 
     quick: bool
@@ -61,6 +63,7 @@ class Context:
     quiet: bool = False
     plots: list[str] = field(default_factory=list)
     env_kwargs: Mapping[str, Any] = field(default_factory=dict)
+    tasks: tuple[str, ...] | None = None
 
     def variant(self, task_variant: Mapping[str, Any] | None = None, **keywords: Any) -> dict[str, Any]:
         """The ``gym.make`` keywords of one env (or one row's ``variant``) under the run's condition:

@@ -222,7 +222,7 @@ def run_robustness(
 ) -> list[Row]:
     """The experiment (module docstring): rows by task, then condition, then policy (the teacher last).
 
-    ``tasks`` (card keys; default every card, :data:`QUICK_TASKS` with ``--quick``), ``conditions`` (names of
+    ``tasks`` (card keys; default :attr:`Context.tasks`, else every card, :data:`QUICK_TASKS` with ``--quick``), ``conditions`` (names of
     :data:`CONDITIONS`, default all) and ``episodes`` a cell (default :data:`EPISODES`, :data:`QUICK_EPISODES`
     with ``--quick``) narrow a run. ``context.env_kwargs`` must be empty: the experiment sets the conditions."""
     from policies.tasks.registry import card, cards
@@ -232,7 +232,11 @@ def run_robustness(
             f"robustness runs its own sensing conditions ({', '.join(CONDITIONS)}); "
             f"it takes no other (got {dict(context.env_kwargs)})"
         )
+    if tasks is None:
+        tasks = context.tasks
     keys = tuple(tasks) if tasks is not None else (QUICK_TASKS if context.quick else tuple(cards()))
+    for key in keys:
+        card(key)  # a clear error (naming the cards) before anything runs
     names = tuple(conditions) if conditions is not None else tuple(CONDITIONS)
     for name in names:
         condition(name)  # a clear error before anything runs

@@ -94,6 +94,10 @@ def test_the_cli_validates_the_condition_flags(capsys):
         reproduce.main(["door_handle_table1", "--ft-noise-scale", "2"])
     with pytest.raises(SystemExit, match="own sensing conditions"):
         reproduce.main(["robustness", "--randomize-dynamics"])
+    with pytest.raises(SystemExit, match="narrows a cross-task experiment"):
+        reproduce.main(["door_handle_table1", "--tasks", "button"])
+    with pytest.raises(KeyError, match="no_such_task"):
+        reproduce.main(["robustness", "--tasks", "no_such_task", "--quick", "--quiet"])
     assert "robustness" in reproduce.main(["--list"])["experiments"]
     args = reproduce.parser().parse_args(["x", "--ft-noise", "ideal"])
     assert reproduce.condition(args) == {}  # the ideal sensor is the default: the same run as no flag

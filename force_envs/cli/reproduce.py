@@ -5,6 +5,7 @@
     force-envs reproduce --list                        # every registered experiment
     force-envs reproduce peg_table2 --ft-noise paper   # under the paper's F/T sensor (recordings included)
     force-envs reproduce robustness --json results/robustness.json   # every task under four sensing conditions
+    force-envs reproduce robustness --tasks glue,button              # only these task cards
 
 Records the teacher datasets an experiment needs when they are not cached under ``--data`` (each setting in its own
 folder), fits the policies, evaluates them and writes the README's ``reproduce`` JSON contract with ``--json``.
@@ -80,6 +81,12 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--robot", choices=("jaco", "floating"), default="jaco", help="robot of recordings and runs")
     p.add_argument("--seed", type=int, default=0, help="base seed of recordings and evaluations")
     p.add_argument("--quiet", action="store_true", help="no progress bars or recording messages")
+    p.add_argument(
+        "--tasks",
+        default=None,
+        metavar="A,B",
+        help="comma-separated task cards a cross-task experiment (robustness) runs (default: every card)",
+    )
     p.add_argument("--json", default=None, help="write the result (README 'Result files' contract) to this file")
     p.add_argument(
         "--ft-noise",
@@ -119,6 +126,9 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         raise SystemExit(
             f"{exp.name} runs its own sensing conditions: drop --ft-noise, --ft-noise-scale and --randomize-dynamics"
         )
+    tasks = None if args.tasks is None else tuple(t.strip() for t in args.tasks.split(",") if t.strip())
+    if tasks is not None and exp.task != "all":
+        raise SystemExit(f"--tasks narrows a cross-task experiment; {exp.name} is {exp.task}'s alone")
     ctx = Context(
         quick=args.quick,
         data_root=Path(args.data),
@@ -127,6 +137,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         seed=args.seed,
         quiet=args.quiet,
         env_kwargs=env_kwargs,
+        tasks=tasks,
     )
     t0 = time.perf_counter()
     rows = exp.run(ctx)
