@@ -222,9 +222,9 @@ def run_robustness(
 ) -> list[Row]:
     """The experiment (module docstring): rows by task, then condition, then policy (the teacher last).
 
-    ``tasks`` (card keys; default :attr:`Context.tasks`, else every card, :data:`QUICK_TASKS` with ``--quick``), ``conditions`` (names of
-    :data:`CONDITIONS`, default all) and ``episodes`` a cell (default :data:`EPISODES`, :data:`QUICK_EPISODES`
-    with ``--quick``) narrow a run. ``context.env_kwargs`` must be empty: the experiment sets the conditions."""
+    ``tasks`` (card keys; default :attr:`Context.tasks`, else every card, :data:`QUICK_TASKS` with ``--quick``),
+    ``conditions`` (names of :data:`CONDITIONS`, default all) and ``episodes`` a cell (default :data:`EPISODES`,
+    :data:`QUICK_EPISODES` with ``--quick``) narrow a run. ``context.env_kwargs`` must be empty: the experiment sets the conditions."""
     from policies.tasks.registry import card, cards
 
     if context.env_kwargs:
