@@ -224,7 +224,8 @@ def run_robustness(
 
     ``tasks`` (card keys; default :attr:`Context.tasks`, else every card, :data:`QUICK_TASKS` with ``--quick``),
     ``conditions`` (names of :data:`CONDITIONS`, default all) and ``episodes`` a cell (default :data:`EPISODES`,
-    :data:`QUICK_EPISODES` with ``--quick``) narrow a run. ``context.env_kwargs`` must be empty: the experiment sets the conditions."""
+    :data:`QUICK_EPISODES` with ``--quick``) narrow a run. ``context.env_kwargs`` must be empty: the
+    experiment sets the conditions."""
     from policies.tasks.registry import card, cards
 
     if context.env_kwargs:
