@@ -58,6 +58,13 @@ def _as_force_matrix(forces: np.ndarray | Sequence[np.ndarray], name: str) -> np
     return np.abs(F)
 
 
+def _posterior(log_c: np.ndarray, log_nc: np.ndarray) -> np.ndarray:
+    """``P(C | F) = 1 / (1 + exp(log p(F, not C) - log p(F, C)))`` (eq. 18) from the two log joints; where the
+    no-contact term dominates the exponential overflows to ``inf`` and the probability is exactly 0 (no warning)."""
+    with np.errstate(over="ignore"):
+        return 1.0 / (1.0 + np.exp(log_nc - log_c))
+
+
 @register("exp_gauss_contact_mixture")
 class ContactMixture:
     """Per-axis mixture ``phi N(F; mu, sigma^2) + (1 - phi) Exp(F; lambda)`` of absolute forces (eqs. 15-18).
@@ -116,7 +123,7 @@ class ContactMixture:
             log_c, log_nc = model._log_joint(F)
             top = np.maximum(log_c, log_nc)
             loglik = float(np.mean(top + np.log(np.exp(log_c - top) + np.exp(log_nc - top))))
-            r = 1.0 / (1.0 + np.exp(log_nc - log_c))  # P(C | F), eq. 18 (unclamped: this is the E-step)
+            r = _posterior(log_c, log_nc)  # P(C | F), eq. 18 (unclamped: this is the E-step)
             mass_c, mass_nc = r.sum(axis=0), (1.0 - r).sum(axis=0)
             mean = (r * F).sum(axis=0) / mass_c
             std = np.maximum(np.sqrt((r * (F - mean) ** 2).sum(axis=0) / mass_c), std_floor)
@@ -145,8 +152,7 @@ class ContactMixture:
         F = np.abs(np.asarray(forces, dtype=float))
         if F.shape[-1:] != (self.n_axes,) or not np.all(np.isfinite(F)):
             raise ValueError(f"forces must be finite with last dimension {self.n_axes}, got shape {F.shape}")
-        log_c, log_nc = self._log_joint(np.minimum(F, self.peak_force))
-        return 1.0 / (1.0 + np.exp(log_nc - log_c))
+        return _posterior(*self._log_joint(np.minimum(F, self.peak_force)))
 
     def to_arrays(self) -> dict[str, np.ndarray]:
         return {"rate": self.rate, "mean": self.mean, "std": self.std, "prior": self.prior}
