@@ -139,3 +139,18 @@ def test_bad_online_input_raises():
         dmp.set_goal(q=np.array([2.0, 0, 0, 0]))
     with pytest.raises(ValueError):
         dmp.reset(p=np.array([np.nan, 0, 0]))
+
+
+def test_max_stable_dt_separates_a_diverging_short_demo_from_a_stable_one():
+    """Semi-implicit Euler bound (``max_stable_dt``, tau / alpha): a 6-sample demonstration (a contact detected
+    10 ms into a recording) diverges when stepped at its own rate, one of 16 samples (dt alpha / tau = 1.67, just past
+    the 1.66 limit) too; one of 26 samples (alpha = 25: the bound) does not."""
+    p, q, _ = _demo()
+    for n, stable in ((6, False), (16, False), (26, True)):
+        idx = np.linspace(0, T - 1, n).astype(int)
+        dmp = CartesianDMP.fit(p[idx], q[idx], DT)
+        assert (DT <= dmp.max_stable_dt * (1 + 1e-9)) is stable
+        with np.errstate(over="ignore", invalid="ignore"):
+            traj = dmp.rollout(DT, 2000)
+        bounded = bool(np.isfinite(traj.p).all() and np.abs(traj.p).max() < 10.0)
+        assert bounded is stable, (n, np.abs(traj.p).max())

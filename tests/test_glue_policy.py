@@ -3,6 +3,8 @@ success on a seeded episode, save/load, no privileged reads, the experiment's me
 
 from __future__ import annotations
 
+import dataclasses
+
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -15,7 +17,7 @@ from policies.experiments import cached_dataset
 from policies.protocol import public_observation
 from policies.tasks.glue import experiments as E
 from policies.tasks.glue.data import demo_from_episode
-from policies.tasks.glue.fit import fit
+from policies.tasks.glue.fit import fit, fit_demo
 from policies.tasks.glue.policy import STAGES
 from policies.tasks.registry import experiments, get_policy
 
@@ -75,6 +77,20 @@ def test_demo_is_segmented_at_the_cusum_contact(demo):
     assert np.degrees(np.arccos(-normals[:, 2])).max() < 3.0  # flat board: the inward normal points down
     assert demo.pos[-1, 2] > demo.pos[k, 2] + 0.015  # the process phase includes the retraction (>= 20 mm)
     assert not demo.in_contact[-1]
+
+
+def test_a_contact_detected_at_the_start_of_the_recording_is_refused(demo):
+    """A detector that fires on sensor noise a few samples in leaves an approach too short for its DMP at the
+    demonstration's rate (it would diverge on the first steps): the fit says so instead of emitting inf targets."""
+    k = demo.contact_index
+    flags, normals = demo.in_contact.copy(), demo.normals.copy()
+    flags[4:k], normals[4:k] = True, demo.normals[k]  # in contact from the 5th sample on
+    early = dataclasses.replace(demo, contact_index=4, in_contact=flags, normals=normals)
+    with pytest.raises(ValueError, match="approach segment lasts 8 ms"):
+        fit_demo(early)
+    late = dataclasses.replace(early, contact_index=k - 40)  # a detection 80 ms early leaves a long approach
+    late.in_contact[: k - 40] = False
+    assert fit_demo(late).control_hz == fit_demo(demo).control_hz
 
 
 def test_policy_glues_the_pcb_from_one_demo(episode):

@@ -196,6 +196,17 @@ class CartesianDMP:
             np.concatenate([p[-1], q[-1]]),
         )
 
+    @property
+    def max_stable_dt(self) -> float:
+        """The longest step (s) :meth:`step` integrates without oscillating: ``tau / alpha`` (the larger gain).
+
+        :meth:`step` is semi-implicit Euler on the critically damped transformation system (eqs. 20-21, ``beta =
+        alpha / 4``; ``z`` first, then ``p`` from the new ``z``). With ``y = dt alpha / tau`` its step matrix has
+        determinant ``1 - y`` and trace ``2 - y - y^2 / 4``: both eigenvalues are real and in [0, 1) for ``y <= 1``,
+        and the integration diverges beyond ``y = 4 (sqrt 2 - 1) = 1.66``. A demonstration of fewer than ``alpha +
+        1`` samples (26 at ``alpha = 25``) gives a DMP that cannot be stepped at its own sample period."""
+        return self.tau / max(self.alpha_y, self.alpha_o)
+
     def _basis(self, x: float) -> np.ndarray:
         psi = np.exp(-self.widths * (x - self.centers) ** 2)
         return psi / psi.sum()

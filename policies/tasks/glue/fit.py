@@ -22,11 +22,25 @@ def fit_demo(demo: GlueDemo, params: GlueParams | None = None) -> GluePolicy:
     * process DMP on the samples from it to the end (contact and retraction, sec. 4.4.1), with the normal estimate
       and the contact flag encoded as RBFs on its phase (eq. 27; :class:`policies.models.dmp.CartesianDMP`
       drops eq. 27's trailing ``x``, see there).
+
+    The policy steps both at the demonstration's sample period, so each segment must be long enough to integrate
+    there (:attr:`CartesianDMP.max_stable_dt`): a contact detected a few samples into the recording (the detector
+    firing on sensor noise) leaves an approach that would diverge, and the fit refuses it.
+
+    Raises:
+        ValueError: when a segment is too short for its DMP to integrate at the demonstration's rate.
     """
     a, pr = demo.approach, demo.process
     approach = CartesianDMP.fit(demo.pos[a], demo.quat[a], demo.dt, n_basis=APPROACH_BASIS)
     signals = np.column_stack([demo.process_normals(), demo.in_contact[pr].astype(float)])
     process = CartesianDMP.fit(demo.pos[pr], demo.quat[pr], demo.dt, signals=signals, n_basis=PROCESS_BASIS)
+    for name, dmp, where in (("approach", approach, "start"), ("process", process, "end")):
+        if demo.dt > dmp.max_stable_dt:
+            raise ValueError(
+                f"the demonstration's {name} segment lasts {dmp.tau * 1e3:.0f} ms: too short for its DMP at "
+                f"{demo.dt * 1e3:g} ms steps (needs >= {demo.dt / dmp.max_stable_dt * dmp.tau * 1e3:.0f} ms); "
+                f"(the contact detection fired at the recording's {where})"
+            )
     rate = round(1.0 / demo.dt, 6)  # Hz; the logged times carry float rounding (0.0020000000000000018 s)
     return GluePolicy(approach, process, demo.path_start, rate, params)
 
