@@ -51,6 +51,8 @@ TEACHERS = (
 )
 #: Teaching rate (Hz): seed 004 gives none; 125 Hz as the other teachers.
 RATE_HZ = 125.0
+#: s the person holds the arm still at the start, before the first motion (the start-up tare's window).
+START_HOLD = 0.4
 #: seed 004 sec. V: demonstration A (boxes p11, p21, p22), then B (p11 alone).
 PAPER_ARRANGEMENTS = (("p11", "p21", "p22"), ("p11",))
 OPEN, CLOSED = 1.0, -1.0
@@ -182,6 +184,9 @@ def demonstrate(env: gym.Env, seed: int, options: dict | None, params: BoxTeache
         m = p.slow_margin
         return lambda goal: p.touch_speed if any(c - m < goal[axis] < c + m for c in contacts) else p.free_speed
 
+    # Still for a moment first while the sensor is zeroed (seed 004's JR3 receiver resets its offsets at start-up;
+    # the fit tares the recording over this hold: policies.tasks.box_pick.data).
+    person.hold(START_HOLD)
     # HE0: horizontal touch of the bottom row.
     person.move((x, START_POS[1], p.sweep_z), p.free_speed)
     hit = person.move((x, contact_y[1] - 0.03, p.sweep_z), zoned(1, contact_y), True)

@@ -15,11 +15,12 @@ Choices where seed 004 does not transfer as printed:
   HE0, HE1, GC2, GO3, MF4), so we treat the held object as part of the tool: the wrench is set to zero while the
   pedal is closed, before any filtering (so no filtered load tail leaks past the release). Exploration contacts
   with a closed gripper, which seed 004 allows, are therefore not segmented here; the task has none.
-* No tare of the recordings: the teacher does not hold still at the start, so a start-window mean takes in the
-  arm's inertial force (on the ideal sensor it raised the learned touch thresholds' context enough to cost 0.3-3
-  extra touches per arrangement). A demonstration recorded with a biased sensor therefore reads its bias from the
-  first sample, and :func:`policies.tasks.box_pick.fit.contact_thresholds` refuses it when no threshold separates
-  the touches from free motion: seed 004's method needs its JR3 zeroed before teaching.
+* Tare: the wrench is tared by its mean over :data:`TARE_TIME` after the reset's settling (the teacher holds the
+  arm still for :data:`demos.box_pick_teacher.START_HOLD` before the first motion, while seed 004's JR3 receiver
+  resets its offsets at start-up; :func:`policies.models.tare.recording_offset`), as the policy tares before it
+  moves: a demonstration recorded with a biased sensor would otherwise read its bias as a contact from the first
+  sample on, and Alg. 1 would find no free motion before the first touch. (A start-window mean over a moving arm
+  takes in its inertial force: without the hold it cost 0.3-3 extra touches per arrangement on the ideal sensor.)
 * Decimation: the teacher records at 125 Hz; demos are decimated by ``decimate`` (block means for the wrench, the
   block's first sample for pose and pedal) to the policy's rate, which keeps DTW's O(N^2) memory small and lets
   each skill's DMP be stepped at the rate it was fitted at.
@@ -32,24 +33,31 @@ from collections.abc import Iterable
 import numpy as np
 
 from policies.models.segmentation import GRIPPER_CLOSED, Demo
+from policies.models.tare import recording_offset
+
+#: s of still free space (after the reset's 0.1 s settling, within the teacher's start hold) whose mean wrench is
+#: the recording's sensor offset (module docstring, "Tare").
+TARE_TIME = 0.2
 
 
 def episode_arrays(episode) -> dict[str, np.ndarray]:
     """One Minari ``EpisodeData`` as aligned arrays of its N observations (the reset one included): ``position``
-    (N, 3) m, ``orientation`` (N, 4) w-first, ``wrench`` (N, 6) N and N m (base axes), ``gripper`` (N,) +1/-1,
-    ``time`` (N,) s."""
+    (N, 3) m, ``orientation`` (N, 4) w-first, ``wrench`` (N, 6) N and N m (base axes, tared: module docstring),
+    ``gripper`` (N,) +1/-1, ``time`` (N,) s."""
     obs = episode.observations
     n = len(obs["tcp_pos"])
     pedal = np.asarray(episode.infos["pedal"], dtype=float).reshape(-1)
     if len(pedal) != n:
         raise ValueError(f"{len(pedal)} pedal samples for {n} observations")
     gripper = np.where(pedal >= 0.0, 1.0, -1.0)
+    time = np.asarray(obs["time"], dtype=float).reshape(-1)
+    wrench = np.asarray(obs["wrench_world"], dtype=float)
     return {
         "position": np.asarray(obs["tcp_pos"], dtype=float),
         "orientation": np.asarray(obs["tcp_quat"], dtype=float),
-        "wrench": np.asarray(obs["wrench_world"], dtype=float),
+        "wrench": wrench - recording_offset(wrench, time, TARE_TIME),
         "gripper": gripper,
-        "time": np.asarray(obs["time"], dtype=float).reshape(-1),
+        "time": time,
     }
 
 
