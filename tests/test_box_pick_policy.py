@@ -226,3 +226,19 @@ def test_quick_experiment_rows_and_figures(data_root, tmp_path):
         "box_pick_fig9_execution.png",
     ]
     assert all((tmp_path / p.rsplit("/", 1)[-1]).stat().st_size > 10_000 for p in ctx.plots)
+
+
+def test_demonstrations_recorded_through_the_papers_sensor_teach_a_working_policy(tmp_path):
+    """Seed 004's two demos recorded through its JR3 (``ft_noise="paper"``: noise, a 2-4 N bias, drift): the fit
+    tares each over the teacher's start hold and measures its noise there; the free motion's largest norms (noise)
+    no longer hide the 1.3 N touches, and the policy picks through the same sensor."""
+    data = cached_dataset(tmp_path, "box_pick", ROBOT, 2, 0, quiet=True, env_kwargs={"ft_noise": "paper"})
+    learned = learn(load_episodes(data, 2))
+    he = np.isfinite(learned.thresholds[:, 0]) | np.isfinite(learned.thresholds[:, 1])
+    assert he.sum() == 2  # HE0, HE1: no touch read into the noise
+    env = _env(ft_noise="paper")
+    try:
+        *_, (_, info) = _run(env, learned.policy, 12, ("p11", "p21", "p22"))
+        assert info["is_success"] and not info["boxes_disturbed"], info
+    finally:
+        env.close()

@@ -103,3 +103,20 @@ def test_recording_offset_is_the_mean_of_the_window_after_the_settle():
         recording_offset(wrench, t, float("nan"))
     with pytest.raises(ValueError, match="no sample"):
         recording_offset(wrench[:1], t[:1], 0.2)
+
+
+def test_recording_noise_is_what_a_tare_over_the_same_window_measures():
+    from policies.models.tare import recording_noise
+
+    rng = np.random.default_rng(0)
+    t = np.arange(100) * 0.01
+    wrench = rng.normal(0.0, [0.5, 0.5, 1.0, 0.01, 0.01, 0.02], (100, 6))
+    wrench[0] = 40.0  # the reset's transient: left out
+    std, count = recording_noise(wrench, t, 0.2)
+    tare = Tare()
+    for sample in wrench[(t >= 0.1) & (t <= 0.3)]:
+        tare = tare.add(sample)
+    assert count == tare.count == 21
+    np.testing.assert_allclose(std, tare.std, rtol=1e-12)
+    one_std, one = recording_noise(np.ones((10, 6)), t[:10], 0.0, settle=0.0)
+    assert one == 1 and not one_std.any()  # one sample: no spread measured

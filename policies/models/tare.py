@@ -117,13 +117,8 @@ def smoothing_for(threshold: float, noise: float, alpha_min: float) -> float:
     return max(alpha_min, 2.0 * r2 / (1.0 + r2))
 
 
-def recording_offset(wrench: np.ndarray, time: np.ndarray, window: float, settle: float = 0.1) -> np.ndarray:
-    """The sensor offset of a recorded demonstration: the mean of ``wrench`` (N, C) over ``window`` s after its
-    first ``settle`` s (``time`` (N,) s), while the tool is still in free space; what a robot's start-up tare
-    subtracts. ``settle`` leaves out the reset's transient (the arm settles onto its controller in the first
-    ~0.1 s: up to ~0.9 N of inertial force on an ideal sensor). A fitting function takes the offset off the
-    recorded wrench so that a demonstration recorded with a biased sensor teaches the force the tool pressed with,
-    not that force plus the bias (the policy tares its own sensor the same way)."""
+def _tare_window(wrench: np.ndarray, time: np.ndarray, window: float, settle: float) -> np.ndarray:
+    """The samples of ``wrench`` (N, C) in the tare window of :func:`recording_offset` (M, C), M > 0."""
     w, t = np.asarray(wrench, dtype=float), np.asarray(time, dtype=float).reshape(-1)
     if len(w) != len(t) or len(t) == 0:
         raise ValueError(f"a recording needs as many times as wrench samples (> 0), got {len(t)} and {len(w)}")
@@ -132,4 +127,23 @@ def recording_offset(wrench: np.ndarray, time: np.ndarray, window: float, settle
     inside = (t >= t[0] + settle) & (t <= t[0] + settle + window)
     if not inside.any():
         raise ValueError(f"the recording ({t[-1] - t[0]:.3g} s) has no sample in its tare window")
-    return w[inside].mean(axis=0)
+    return w[inside]
+
+
+def recording_offset(wrench: np.ndarray, time: np.ndarray, window: float, settle: float = 0.1) -> np.ndarray:
+    """The sensor offset of a recorded demonstration: the mean of ``wrench`` (N, C) over ``window`` s after its
+    first ``settle`` s (``time`` (N,) s), while the tool is still in free space; what a robot's start-up tare
+    subtracts. ``settle`` leaves out the reset's transient (the arm settles onto its controller in the first
+    ~0.1 s: up to ~0.9 N of inertial force on an ideal sensor). A fitting function takes the offset off the
+    recorded wrench so that a demonstration recorded with a biased sensor teaches the force the tool pressed with,
+    not that force plus the bias (the policy tares its own sensor the same way)."""
+    return _tare_window(wrench, time, window, settle).mean(axis=0)
+
+
+def recording_noise(wrench: np.ndarray, time: np.ndarray, window: float, settle: float = 0.1) -> tuple[np.ndarray, int]:
+    """The noise of a recorded demonstration's sensor over the tare window of :func:`recording_offset`: the
+    per-channel standard deviation (C,) (``ddof = 1``; zeros below two samples) and the window's sample count,
+    what a :class:`Tare` over the same samples reports (:attr:`Tare.std`, :attr:`Tare.count`)."""
+    samples = _tare_window(wrench, time, window, settle)
+    std = samples.std(axis=0, ddof=1) if len(samples) > 1 else np.zeros(samples.shape[1])
+    return std, len(samples)

@@ -33,7 +33,7 @@ from collections.abc import Iterable
 import numpy as np
 
 from policies.models.segmentation import GRIPPER_CLOSED, Demo
-from policies.models.tare import recording_offset
+from policies.models.tare import recording_noise, recording_offset
 
 #: s of still free space (after the reset's 0.1 s settling, within the teacher's start hold) whose mean wrench is
 #: the recording's sensor offset (module docstring, "Tare").
@@ -43,7 +43,8 @@ TARE_TIME = 0.2
 def episode_arrays(episode) -> dict[str, np.ndarray]:
     """One Minari ``EpisodeData`` as aligned arrays of its N observations (the reset one included): ``position``
     (N, 3) m, ``orientation`` (N, 4) w-first, ``wrench`` (N, 6) N and N m (base axes, tared: module docstring),
-    ``gripper`` (N,) +1/-1, ``time`` (N,) s."""
+    ``gripper`` (N,) +1/-1, ``time`` (N,) s; and the sensor's noise over the tare window, ``wrench_noise`` (6,) the
+    per-channel std (N, N m) and ``tare_count`` its samples (:func:`policies.models.tare.recording_noise`)."""
     obs = episode.observations
     n = len(obs["tcp_pos"])
     pedal = np.asarray(episode.infos["pedal"], dtype=float).reshape(-1)
@@ -52,12 +53,15 @@ def episode_arrays(episode) -> dict[str, np.ndarray]:
     gripper = np.where(pedal >= 0.0, 1.0, -1.0)
     time = np.asarray(obs["time"], dtype=float).reshape(-1)
     wrench = np.asarray(obs["wrench_world"], dtype=float)
+    noise, count = recording_noise(wrench, time, TARE_TIME)
     return {
         "position": np.asarray(obs["tcp_pos"], dtype=float),
         "orientation": np.asarray(obs["tcp_quat"], dtype=float),
         "wrench": wrench - recording_offset(wrench, time, TARE_TIME),
         "gripper": gripper,
         "time": time,
+        "wrench_noise": noise,
+        "tare_count": np.asarray(count),
     }
 
 

@@ -25,10 +25,13 @@ Choices where seed 004 is silent or does not transfer:
 * The run-time contact thresholds (seed 004: "a defined threshold") are learned per HE skill, on the unfiltered
   125 Hz wrench of the recording, as half the smallest per-demo contact peak of the force and of the torque
   norm: a touch half as firm as the softest demonstrated one registers. A modality whose threshold is not above
-  twice the largest norm of the skill's demonstrated free motion (its samples before the contact, every demo)
-  does not separate touch from motion and is switched off (``inf``; a vertical touch on the palm barely twists
-  the sensor); the fit fails when neither separates. The learned thresholds are a floor: each episode raises
-  them to its tared sensor's noise (:class:`policies.tasks.box_pick.policy.BoxPickPolicy`, "Sensing").
+  twice the largest norm of the skill's demonstrated free motion (its samples before the contact, every demo; less
+  the recording's noise floor, :func:`noise_floors`: on a noisy sensor the largest free-motion norm is noise that
+  the run-time test's own floor keeps it above, and counting it refused the JR3's recordings, 0.44 N of noise
+  maxima against 1.3 N touches) does not separate touch from motion and is switched off (``inf``; a vertical
+  touch on the palm barely twists the sensor); the fit fails when neither separates. The learned thresholds are a
+  floor: each episode raises them to its tared sensor's noise (:class:`policies.tasks.box_pick.policy.BoxPickPolicy`,
+  "Sensing").
 * GMM sizes (eq. 5) are chosen by BIC among K = 1-4 (the model default tries up to 8): with only two demos, BIC
   lets extra components each take one demo's piece of a skill, and GMR then jumps between them (GO3's start, where
   the demos grasp 120 mm apart, jumped 30 mm in one sample); the DMP fitted to that swung 0.2 m off the demos. With
@@ -54,6 +57,7 @@ from policies.models.segmentation import (
     segment_demos,
 )
 from policies.models.skill_tree import SkillLearningParams, SkillTree, fit_skill_tree, relation_distances
+from policies.models.tare import noise_threshold, norm_std
 from policies.tasks.box_pick.data import load_episodes, recording_rate, to_demo
 from policies.tasks.box_pick.policy import BoxPickPolicy, ExecutionParams
 
@@ -109,7 +113,11 @@ class Learned:
 
 
 def contact_thresholds(
-    segmentation: Segmentation, skills: Sequence[Segment], raw_wrench: Sequence[np.ndarray], decimate: int
+    segmentation: Segmentation,
+    skills: Sequence[Segment],
+    raw_wrench: Sequence[np.ndarray],
+    decimate: int,
+    noise_floors: Sequence[np.ndarray] | None = None,
 ) -> np.ndarray:
     """Per skill (R, 2) the run-time contact thresholds on the force (N) and torque (N m) norms (module docstring).
 
@@ -118,10 +126,13 @@ def contact_thresholds(
         skills: the kept skill intervals (aligned time base).
         raw_wrench: per demo the undecimated, unfiltered wrench (n_i, 6), N and N m.
         decimate: the decimation factor between ``raw_wrench`` and the demos.
+        noise_floors: per demo (2,) the force and torque norms (N, N m) the recording's sensor noise alone
+            reaches (:func:`noise_floors`); ``None``: a noiseless recording (zeros).
 
     Returns:
         (R, 2) thresholds, ``inf`` for a modality switched off, NaN for the non-HE skills.
     """
+    floors = [np.zeros(2)] * len(raw_wrench) if noise_floors is None else list(noise_floors)
     out = np.full((len(skills), 2), np.nan)
     for r, skill in enumerate(skills):
         if skill.label is not Label.HE:
@@ -132,7 +143,9 @@ def contact_thresholds(
             start, contact = index[skill.start] * decimate, index[skill.contact] * decimate
             stop = min(len(wrench), (index[skill.stop - 1] + 1) * decimate)
             norms = np.column_stack([np.linalg.norm(wrench[:, :3], axis=1), np.linalg.norm(wrench[:, 3:], axis=1)])
-            free = np.maximum(free, norms[start:contact].max(axis=0))
+            # What free motion itself reaches: the part of its largest norm above the noise floor (the run-time
+            # test keeps its thresholds above the floor it measures: BoxPickPolicy.detection).
+            free = np.maximum(free, np.maximum(norms[start:contact].max(axis=0) - floors[i], 0.0))
             peaks = np.minimum(peaks, norms[contact:stop].max(axis=0))
         out[r] = np.where(0.5 * peaks > 2.0 * free, 0.5 * peaks, np.inf)
         if np.isinf(out[r]).all():
@@ -140,6 +153,18 @@ def contact_thresholds(
                 f"skill {r}: half the demonstrated contact peaks {0.5 * peaks} (N, N m) are within twice "
                 f"the free-motion maxima {free}: no contact threshold separates them"
             )
+    return out
+
+
+def noise_floors(episodes: Sequence[Mapping[str, np.ndarray]], factor: float) -> list[np.ndarray]:
+    """Per episode (2,) the force and torque norms (N, N m) its sensor's noise reaches: ``factor`` standard
+    deviations of the noise's RMS norm measured over the recording's tare window (``wrench_noise``, ``tare_count``
+    of :func:`policies.tasks.box_pick.data.episode_arrays`; :func:`policies.models.tare.noise_threshold`), the
+    floor the policy's run-time test measures the same way. 0 on an ideal sensor."""
+    out = []
+    for e in episodes:
+        std, count = np.asarray(e["wrench_noise"], dtype=float), int(e["tare_count"])
+        out.append(np.array([noise_threshold(norm_std(std[c]), count, factor) for c in (slice(0, 3), slice(3, 6))]))
     return out
 
 
@@ -191,7 +216,8 @@ def learn(episodes: Sequence[Mapping[str, np.ndarray]], params: FitParams | None
     skills = [segmentation.skill_data(s) for s in kept]
     speed = approach_speed(segmentation, kept, demos, params.approach_window)
     tree = fit_skill_tree(skills, replace(params.learning, exploration_speed=speed))
-    thresholds = contact_thresholds(segmentation, kept, [e["wrench"] for e in episodes], decimate)
+    floors = noise_floors(episodes, params.execution.noise_factor)
+    thresholds = contact_thresholds(segmentation, kept, [e["wrench"] for e in episodes], decimate, floors)
     distances = relation_distances(np.stack([s.keypoints for s in skills]))
     policy = BoxPickPolicy(tree, thresholds, exploration_start(tree, speed), CONTROL_HZ, params.execution)
     return Learned(segmentation, kept, skills, distances, tree, thresholds, speed, policy)
