@@ -19,16 +19,14 @@ demonstration (nothing is replayed): ``Recording.env`` is the impedance env the 
 
 The person (:mod:`demos.person`): an arm spring-damper toward where they mean the tip to be. In free air they reach
 (minimum jerk) to just above the path start and lower the tip at ~1 cm/s until they feel the contact (sensed normal
-force above :attr:`GlueTeacherParams.contact_feel`). Then their arm spring acts only in the tangent plane and along
-the normal they push with their force level of the day times the set process force (public input) plus smooth
-noise, built up after a short settle and held by feel with a PI law (as the polishing worker); they move along the
-path at a person's uneven speed (``speed_profile``) with lateral wander, slowing into corners, and correct what they
-see: they lead their hand ahead of the trailing tip along the path and back toward the drawn line across it
-(integral corrections, :attr:`GlueTeacherParams.correction_time`). At the path end they hold, let the push go and
-lift the dispenser off (minimum jerk, 40 mm). They see the scene
-(the teacher reads the path and the surface normal from ``env.unwrapped.task``, as a person sees the workpiece)
-and feel force only through the sensor.
-"""
+force above :attr:`GlueTeacherParams.contact_feel`, or above the sensor's noise floor on a noisy sensor). Then their arm
+spring acts only in the tangent plane and along the normal they push with their force level of the day times the set
+process force (public input) plus smooth noise, built up after a short settle and held by feel with a PI law (as the
+polishing worker); they move along the path at a person's uneven speed (``speed_profile``) with lateral wander, slowing
+into corners, and correct what they see: they lead their hand ahead of the trailing tip along the path and back toward
+the drawn line across it (integral corrections, :attr:`GlueTeacherParams.correction_time`). At the path end they hold,
+let the push go and lift the dispenser off (minimum jerk, 40 mm). They see the scene (the teacher reads the path and the
+surface normal from ``env.unwrapped.task``, as a person sees the workpiece) and feel force only through the sensor."""
 
 from __future__ import annotations
 
@@ -40,7 +38,7 @@ import numpy as np
 
 from demos.person import HandParams, Variability, hand_wrench, smooth_noise, speed_profile
 from demos.teaching import Recording, TeacherInfo, at_least, recording, succeeded, teacher_env
-from force_envs.control.admittance import AdmittanceParams, TeachingController
+from force_envs.control.admittance import AdmittanceParams, ContactDetector, TeachingController
 from force_envs.control.command import ImpedanceCommand, impedance_action
 from force_envs.sim.rotations import quat_to_mat
 from force_envs.tasks.glue import tool_quat
@@ -72,7 +70,9 @@ class GlueTeacherParams:
     transfer_speed: float = 0.04  # free-air move to above the path start
     approach_speed: float = 0.01  # the final descent onto the surface
     hover: float = 0.006  # where the descent starts, above the path start
-    contact_feel: float = 0.4  # sensed normal force at which they notice the contact
+    contact_feel: float = 0.4  # sensed normal force at which they notice the contact (at least touch_noise_factor
+    # standard deviations of the sensor's force noise: below that they cannot tell a touch from what they feel in air)
+    touch_noise_factor: float = 4.0
     settle_time: float = 0.3  # they rest on the surface for a moment...
     ramp_time: float = 0.5  # ...then build up the push over this time
     end_hold: float = 0.2  # hold at the path end, then
@@ -135,7 +135,12 @@ def teach(
     f_set = task.process_force
     tcp_offset = task.tool.tcp[2]
 
-    controller = TeachingController(dt, params.admittance)
+    # The teaching set-up is designed for its sensor (its data sheet's noise: privileged, as a teacher may read):
+    # the controller's CUSUM and release (ContactDetector.for_noise), the person's touch threshold. The ideal
+    # sensor keeps both defaults, bit for bit.
+    noise = np.asarray(base.sensor.noise.noise_std, dtype=float)[:3]
+    contact_feel = max(params.contact_feel, params.touch_noise_factor * float(noise.max()))
+    controller = TeachingController(dt, params.admittance, detector=ContactDetector.for_noise(noise))
     controller.reset(obs["tcp_pos"], obs["tcp_quat"])
     goal_quat = tool_quat()
     transfer = MinJerk(obs["tcp_pos"], pts[0] + params.hover * normals[0], params.transfer_speed)
@@ -160,12 +165,12 @@ def teach(
         elif phase == "descend":
             goal_vel = -min(1.0, t_phase / 0.2) * approach_speed * normals[0]
             goal = goal + goal_vel * dt
-            if felt > params.contact_feel:
+            if felt > contact_feel:
                 phase, t_phase, goal, goal_vel = "press", 0.0, pts[0].copy(), zero3
         elif phase == "press":
             goal_vel = zero3
             ramp = np.clip((t_phase - params.settle_time) / params.ramp_time, 0.0, 1.0)
-            push = params.contact_feel + ramp * (level * f_set + push_noise[k] - params.contact_feel)
+            push = contact_feel + ramp * (level * f_set + push_noise[k] - contact_feel)
             if ramp >= 1.0:
                 phase, t_phase = "glide", 0.0
         elif phase == "glide":

@@ -112,6 +112,42 @@ def test_contact_detector_is_the_cusum_of_eq8_then_latches_and_releases():
     assert all(flags[: steps - 1]) and not flags[-1]
 
 
+def test_contact_detector_for_noise_keeps_the_default_on_a_quiet_sensor_and_is_designed_for_a_noisy_one():
+    quiet = ContactDetector.for_noise(np.zeros(3))
+    default = ContactDetector()
+    assert (quiet.cusum.threshold, quiet.cusum.ceiling, quiet.release_alpha) == (0.01, 0.05, 1.0)
+    assert ContactDetector.for_noise(np.full(3, 0.005)).cusum.threshold == default.cusum.threshold  # far below drift
+    noisy = ContactDetector.for_noise(np.ones(3), speed=0.02, arl0=1e4)
+    assert noisy.cusum.threshold > default.cusum.threshold and noisy.release_alpha < 0.01
+    assert noisy.cusum.ceiling == pytest.approx(5.0 * noisy.cusum.threshold)
+    # In free air at the design speed the chart's mean run between false alarms is near arl0 (Siegmund's
+    # approximation; 200k samples of 1 N noise along the motion).
+    rng = np.random.default_rng(0)
+    v, alarms, run = np.array([0.0, 0.0, -0.02]), [], 0
+    for f in rng.normal(0.0, 1.0, (200_000, 3)):
+        run += 1
+        if noisy.cusum.step(v, f):
+            alarms.append(run)
+            noisy.cusum.reset()
+            run = 0
+    assert 0.3e4 < np.mean(alarms) < 3e4, np.mean(alarms)
+    # A release at 0.3 N is read through the 1 N noise on the low-passed force (time constant ~0.5 s): held while
+    # pressing 5 N, released within 2.5 s of the force's end.
+    d = ContactDetector.for_noise(np.ones(3))
+    d.in_contact = True
+    pressing = [d.step(np.zeros(3), np.array([0.0, 0.0, 5.0]) + rng.normal(0.0, 1.0, 3), DT) for _ in range(1000)]
+    assert all(pressing)
+    after = [d.step(np.zeros(3), rng.normal(0.0, 1.0, 3), DT) for _ in range(int(2.5 / DT))]
+    assert not after[-1] and after.count(True) > int(0.5 / DT)  # the filter's lag, then the release
+    raw = ContactDetector()
+    raw.in_contact = True
+    assert all(raw.step(np.zeros(3), rng.normal(0.0, 1.0, 3), DT) for _ in range(int(1.0 / DT)))  # never at 1 N
+    with pytest.raises(ValueError, match="force_std"):
+        ContactDetector.for_noise(np.array([1.0, np.nan, 1.0]))
+    with pytest.raises(ValueError, match="release_alpha"):
+        ContactDetector(release_alpha=0.0)
+
+
 def test_teaching_controller_resets_the_estimate_on_each_contact():
     ctrl = TeachingController(DT)
     ctrl.reset(np.zeros(3), np.array([1.0, 0, 0, 0]))

@@ -9,6 +9,7 @@ import pytest
 import force_envs  # noqa: F401 - registers the envs
 from demos import glue_teacher
 from demos.glue_teacher import GlueTeacherParams, teach
+from demos.teaching import teacher_env
 from force_envs.control.admittance import AdmittanceParams
 from force_envs.tasks.glue import BOARD_TOP, MEMBRANE_BASE, MEMBRANE_HEIGHT, membrane_surface
 
@@ -67,6 +68,21 @@ def test_teacher_glues_the_membrane():
 def test_teacher_glues_on_the_jaco():
     info, _ = _demo(2, robot="jaco")
     _assert_success(info)
+
+
+def test_teacher_glues_through_the_papers_sensor():
+    """Seed 002's UR10e (``ft_noise="paper"``: 1 N of noise, a 2.75 N bias, drift), seen through the teacher's
+    zeroed view (as every recording is, :func:`demos.teaching.teacher_env`): the teaching controller's CUSUM and
+    release are designed for that noise and the person notices a touch above it, so most demonstrations meet the
+    task's bounds (with the ideal sensor's detector it false-alarmed 0.2 s in, never released, the impact reached
+    13 N and none did: the robustness table's 0/20)."""
+    rate = glue_teacher.RATE_HZ
+    paper = {"ft_noise": "paper"}
+    env = teacher_env(glue_teacher.ENV_ID, paper, robot="floating", control="impedance", control_hz=rate)
+    infos = [teach(env, np.random.default_rng(seed), GlueTeacherParams(), seed=seed) for seed in range(5)]
+    met = [bool(i["is_success"]) for i in infos]
+    assert sum(met) >= 3, [(i["force_rmse"], i["impact_force"], i["glue_coverage"]) for i in infos]
+    assert all(i["impact_force"] <= 10.0 for i in infos)
 
 
 def test_workpiece_variants_change_the_scene_and_the_path():

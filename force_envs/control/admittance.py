@@ -55,7 +55,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from force_envs.control.cusum import Cusum
+from force_envs.control.cusum import Cusum, cusum_arl, cusum_threshold
+from force_envs.control.noise_floor import norm_std, smoothing_for
 from force_envs.control.normal_estimator import SurfaceNormalEstimator
 from force_envs.sim.rotations import quat_mul, rotvec_to_quat
 
@@ -90,6 +91,16 @@ def variable_damping(
 
 
 # -- contact detection, eq. 8 ----------------------------------------------------------------------------------
+#: m/s: the tool speed :meth:`ContactDetector.for_noise` designs the chart's noise for: twice the teachers' 1 cm/s
+#: descent onto a surface (their speeds vary by ~30 %), the motion in which a contact must be told from the noise.
+NOISE_DESIGN_SPEED = 0.02
+#: samples: the mean run between false alarms :meth:`ContactDetector.for_noise` designs for: 20 s at 500 Hz, about
+#: one demonstration (a false alarm in free air is released again by the filtered release test within ~0.6 s).
+NOISE_DESIGN_ARL = 1e4
+#: standard deviations of noise the release test's filtered force keeps below ``release_force``.
+NOISE_DESIGN_FACTOR = 4.0
+
+
 class ContactDetector:
     """Latched contact detector: the CUSUM alarm of seed 002 eq. 8 starts contact, which ends once
     ``|f| < release_force`` has held for ``release_time`` (s) (module docstring).
@@ -100,6 +111,8 @@ class ContactDetector:
         ceiling: W x samples, > threshold (bounds the statistic).
         target: W; mean of ``phi`` in free air.
         release_force: N. release_time: s.
+        release_alpha: smoothing factor in (0, 1] of the first-order low-pass on the force the release test reads
+            (1: the raw force; :meth:`for_noise` lowers it on a noisy sensor).
     """
 
     def __init__(
@@ -110,12 +123,58 @@ class ContactDetector:
         target: float = 0.0,
         release_force: float = 0.3,
         release_time: float = 0.08,
+        release_alpha: float = 1.0,
     ) -> None:
-        if not (release_force > 0 and release_time >= 0):
-            raise ValueError(f"need release_force > 0, release_time >= 0; got {release_force}, {release_time}")
+        if not (release_force > 0 and release_time >= 0 and 0.0 < release_alpha <= 1.0):
+            raise ValueError(
+                "need release_force > 0, release_time >= 0 and release_alpha in (0, 1]; "
+                f"got {release_force}, {release_time}, {release_alpha}"
+            )
         self.cusum = Cusum(drift, threshold, target=target, ceiling=ceiling)
-        self.release_force, self.release_time = release_force, release_time
+        self.release_force, self.release_time, self.release_alpha = release_force, release_time, release_alpha
         self.reset()
+
+    @classmethod
+    def for_noise(
+        cls,
+        force_std: np.ndarray,
+        speed: float = NOISE_DESIGN_SPEED,
+        arl0: float = NOISE_DESIGN_ARL,
+        factor: float = NOISE_DESIGN_FACTOR,
+    ) -> ContactDetector:
+        """The detector designed for a sensor whose force noise has per-axis std ``force_std`` (3,) N (the CUSUM
+        recipe of :mod:`force_envs.control.cusum`, steps 1 and 3; the drift stays the default's, step 2).
+
+        The chart's noise is ``sigma_phi = speed * max(force_std)`` (the power ``v . f`` at the design ``speed``,
+        m/s: ``var(v . n) = sum_i v_i^2 sigma_i^2 <= |v|^2 max_i sigma_i^2`` for independent axis noise ``n``);
+        where the default threshold already keeps the mean run between false alarms at or above ``arl0``
+        samples, the default detector is returned unchanged (an ideal sensor, or one far quieter than the
+        drift); else the threshold is the one of in-control run length ``arl0``
+        (:func:`force_envs.control.cusum.cusum_threshold`), the ceiling the default's multiple of it, and the
+        release test reads the force through the weakest first-order low-pass that keeps ``factor`` standard
+        deviations of the noise's RMS norm below ``release_force`` (:func:`force_envs.control.noise_floor.
+        smoothing_for`): a release at 0.3 N cannot be read through 1 N of raw noise.
+        """
+        std = np.asarray(force_std, dtype=float)
+        if std.shape != (3,) or not (np.isfinite(std).all() and (std >= 0).all()):
+            raise ValueError(f"force_std must be 3 finite values >= 0 (N), got {force_std!r}")
+        if not (speed > 0 and arl0 > 1 and factor > 0):
+            raise ValueError(f"need speed > 0, arl0 > 1 and factor > 0; got {speed}, {arl0}, {factor}")
+        default = cls()
+        chart = default.cusum
+        sigma_phi = speed * float(std.max())
+        if sigma_phi == 0.0 or cusum_arl(chart.threshold, chart.drift, 0.0, sigma_phi) >= arl0:
+            return default
+        threshold = cusum_threshold(chart.drift, sigma_phi, arl0)
+        alpha = smoothing_for(default.release_force, factor * norm_std(std), alpha_min=1e-6)
+        return cls(
+            drift=chart.drift,
+            threshold=threshold,
+            ceiling=threshold * chart.ceiling / chart.threshold,
+            release_force=default.release_force,
+            release_time=default.release_time,
+            release_alpha=alpha,
+        )
 
     @property
     def statistic(self) -> float:
@@ -126,14 +185,20 @@ class ContactDetector:
         self.cusum.reset()
         self.in_contact = False
         self._quiet = 0.0
+        self._filtered = np.zeros(3)
 
     def step(self, velocity: np.ndarray, force: np.ndarray, dt: float) -> bool:
         """One sample: tip velocity (3,) m/s and the environment's force on the tool (3,) N; returns in-contact."""
         alarm = self.cusum.step(velocity, force)
+        if self.release_alpha < 1.0:
+            self._filtered = self._filtered + self.release_alpha * (np.asarray(force, dtype=float) - self._filtered)
+            felt = self._filtered
+        else:
+            felt = force
         if not self.in_contact:
             self.in_contact = alarm
             self._quiet = 0.0
-        elif float(np.sqrt(force @ force)) < self.release_force:
+        elif float(np.sqrt(felt @ felt)) < self.release_force:
             self._quiet += dt
             if self._quiet >= self.release_time:
                 self.in_contact, self._quiet = False, 0.0

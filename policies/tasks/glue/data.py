@@ -19,7 +19,7 @@ import numpy as np
 
 from force_envs.control.admittance import ContactDetector
 from force_envs.control.normal_estimator import SurfaceNormalEstimator
-from policies.models.tare import recording_offset
+from policies.models.tare import recording_noise, recording_offset
 
 #: The teaching controller's estimator gains (``TeachingController`` default): gamma_n, beta_n (1/s).
 ESTIMATOR_GAMMA, ESTIMATOR_BETA = 8000.0, 1.0
@@ -36,8 +36,8 @@ class GlueDemo:
         pos: (T, 3) TCP (= tip) positions (m). quat: (T, 4) TCP orientations.
         in_contact: (T,) the latched CUSUM contact flag (eq. 8) at each sample.
         normals: (T, 3) the inward unit normal estimate (eqs. 6-7); NaN where not in contact.
-        contact_index: the first sample in contact: the approach is ``[:contact_index + 1]``, the process
-            ``[contact_index:]``.
+        contact_index: the first sample of the gluing contact (:func:`main_contact_onset`): the approach is
+            ``[:contact_index + 1]``, the process ``[contact_index:]``.
         path_start: (3,) the first waypoint of the CAD path the demonstration was taught on (``path_points[0]``).
     """
 
@@ -66,16 +66,20 @@ class GlueDemo:
         return normals[last]
 
 
-def contact_and_normals(velocity: np.ndarray, force: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
+def contact_and_normals(
+    velocity: np.ndarray, force: np.ndarray, dt: float, force_std: np.ndarray | None = None
+) -> tuple[np.ndarray, np.ndarray]:
     """Replay the teacher's contact detector and normal estimator over a log.
 
     Args:
         velocity: (T, 3) tip velocity (m/s). force: (T, 3) environment force on the tool (N). dt: s.
+        force_std: (3,) N, the log's force noise; the detector is designed for it as the teaching controller's was
+            (:meth:`force_envs.control.admittance.ContactDetector.for_noise`); ``None``: the default detector.
 
     Returns:
         (in_contact (T,) bool, normals (T, 3) inward unit normals, NaN out of contact).
     """
-    detector = ContactDetector()
+    detector = ContactDetector() if force_std is None else ContactDetector.for_noise(force_std)
     estimator = SurfaceNormalEstimator(gamma=ESTIMATOR_GAMMA, beta=ESTIMATOR_BETA)
     flags = np.zeros(len(velocity), dtype=bool)
     normals = np.full((len(velocity), 3), np.nan)
@@ -100,7 +104,9 @@ def demo_from_episode(observations: dict[str, np.ndarray]) -> GlueDemo:
     (the tool starts in free air; :func:`policies.models.tare.recording_offset`), as the teacher's own detector
     saw it zeroed (:class:`demos.teaching.FeltWrench`): replayed on a biased log (``ft_noise="paper"``, the UR10e's
     2.75 N bias std) the CUSUM fired on the bias 12 ms into the demonstration, and the 6-sample approach DMP it left
-    diverged at once.
+    diverged at once. The same window's spread is the log's force noise, for which the replayed detector is designed
+    as the teaching controller's was (:func:`contact_and_normals`); the approach ends where the longest contact
+    starts (:func:`main_contact_onset`).
 
     Raises:
         ValueError: when the demonstration never detects a contact.
@@ -112,9 +118,21 @@ def demo_from_episode(observations: dict[str, np.ndarray]) -> GlueDemo:
     quat = np.asarray(observations["tcp_quat"], dtype=float)[:n]
     velocity = np.asarray(observations["tcp_linvel"], dtype=float)[:n]
     force = np.asarray(observations["wrench_world"], dtype=float)[:n, :3]
+    noise, _ = recording_noise(force, time[:n], TARE_TIME)
     force = force - recording_offset(force, time[:n], TARE_TIME)
-    flags, normals = contact_and_normals(velocity, force, dt)
+    flags, normals = contact_and_normals(velocity, force, dt, noise)
     if not flags.any():
         raise ValueError("the demonstration never touches the workpiece (no CUSUM contact detection)")
     path_start = np.asarray(observations["path_points"], dtype=float)[0, 0]
-    return GlueDemo(dt, pos, quat, flags, normals, int(np.argmax(flags)), path_start)
+    return GlueDemo(dt, pos, quat, flags, normals, main_contact_onset(flags), path_start)
+
+
+def main_contact_onset(flags: np.ndarray) -> int:
+    """The first sample (index) of the longest run of ``flags`` (T,) bool, at least one True: the demonstration's
+    gluing contact. A detector designed for a noisy sensor may still raise a short false alarm in free air
+    before it (its design allows one per :data:`force_envs.control.admittance.NOISE_DESIGN_ARL` samples and
+    releases it within ~0.6 s); the process starts at the contact that lasts."""
+    f = np.asarray(flags, dtype=bool)
+    edges = np.diff(np.r_[0, f.astype(np.int8), 0])
+    starts, stops = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)
+    return int(starts[np.argmax(stops - starts)])
