@@ -60,6 +60,10 @@ RATE_HZ = 500.0
 #: The stiff servo that tracks the admittance reference (N/m, N m/rad): 10x the dispenser mount.
 SERVO_STIFFNESS = 100000.0
 SERVO_ROT_STIFFNESS = 150.0
+#: Attempts a person makes at one demonstration before giving up (they repeat one that visibly failed).
+ATTEMPTS = 3
+#: Env seed offset between attempts at the same demonstration (far from the next demonstrations' seeds).
+RETRY_SEED_STRIDE = 100_000
 
 
 @dataclass(frozen=True)
@@ -236,13 +240,24 @@ def teach(
 
 def record(robot: str, episodes: int, seed: int, env_kwargs: dict | None = None) -> Recording:
     """The :mod:`demos.teaching` interface: ``episodes`` single demonstrations (seed 002 teaches from one), episode
-    ``i`` with env seed ``seed + i`` and the person's variability drawn from the same seed."""
+    ``i`` with env seed ``seed + i`` and the person's variability drawn from the same seed.
+
+    Seed 002 teaches from one demonstration that worked: a person who sees a gap or a blob in the bead teaches
+    again, up to :data:`ATTEMPTS` times, attempt ``k`` with env seed ``seed + i + k *`` :data:`RETRY_SEED_STRIDE`.
+    Every attempt is recorded (a robot's log keeps them all; the fit takes the first one the teacher got right,
+    :func:`policies.tasks.glue.fit.fit`), so a dataset holds ``episodes`` demonstrations plus the failed attempts.
+    On the ideal sensor every first attempt succeeds (50/50), so nothing is repeated there."""
     at_least(1, episodes=episodes)
     params = GlueTeacherParams()
     env = teacher_env(ENV_ID, env_kwargs, robot=robot, control="impedance", control_hz=RATE_HZ)
 
     def demonstrations(recording_env: gym.Env) -> Iterator[bool]:
         for i in range(episodes):
-            yield succeeded(teach(recording_env, np.random.default_rng(seed + i), params, seed=seed + i))
+            for attempt in range(ATTEMPTS):
+                s = seed + i + attempt * RETRY_SEED_STRIDE
+                ok = succeeded(teach(recording_env, np.random.default_rng(s), params, seed=s))
+                yield ok
+                if ok:
+                    break
 
     return recording(env, demonstrations)

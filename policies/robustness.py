@@ -157,12 +157,15 @@ def evaluation_spec(card: TaskCard, spec: PolicySpec, datasets: Mapping[str, Any
     return dataclasses.replace(spec, reset_options=lambda i: {**base, **(own(i) if own is not None else {})})
 
 
-def _row(card: TaskCard, name: str, condition_name: str, evaluation: Evaluation, episodes: int) -> Row:
+def _row(card: TaskCard, name: str, condition_name: str, evaluation: Evaluation) -> Row:
+    """A cell from an evaluation: the interval over the episodes it ran (a teacher that repeats a failed
+    demonstration, Glue's, runs more episodes than were asked for: each attempt counts)."""
+    trials = len(evaluation.per_episode)
     successes = sum(bool(e.get("is_success", 0.0)) for e in evaluation.per_episode)
-    low, high = wilson_interval(successes, episodes)
+    low, high = wilson_interval(successes, trials)
     ours = {"success_rate": evaluation.success_rate, "success_ci_low": low, "success_ci_high": high}
     ours |= dict(list(card.main_metrics(evaluation.metrics).items())[:1])
-    return Row(f"{card.key}/{name}|{condition_name}", condition(condition_name), episodes, ours)
+    return Row(f"{card.key}/{name}|{condition_name}", condition(condition_name), trials, ours)
 
 
 def _unfitted_row(card: TaskCard, name: str, condition_name: str, episodes: int, error: Exception) -> Row:
@@ -201,7 +204,7 @@ def task_rows(context: Context, card: TaskCard, condition_name: str, episodes: i
             run.variant(),
             quiet=context.quiet,
         )
-        rows.append(_row(card, spec.name, condition_name, evaluation, episodes))
+        rows.append(_row(card, spec.name, condition_name, evaluation))
     teacher = evaluate_teacher(
         evaluation_spec(card, specs[0], datasets),
         episodes,
@@ -210,7 +213,7 @@ def task_rows(context: Context, card: TaskCard, condition_name: str, episodes: i
         run.variant(),
         task_options(card, specs[0], datasets),
     )
-    rows.append(_row(card, "teacher", condition_name, teacher, episodes))
+    rows.append(_row(card, "teacher", condition_name, teacher))
     return rows
 
 

@@ -12,11 +12,12 @@ from observations import KeyLog
 
 import force_envs  # noqa: F401 - registers the envs
 import policies
+from demos import glue_teacher
 from force_envs.tasks.glue import BOARD_TOP, GlueTask
 from policies.experiments import cached_dataset
 from policies.protocol import public_observation
 from policies.tasks.glue import experiments as E
-from policies.tasks.glue.data import demo_from_episode
+from policies.tasks.glue.data import contact_and_normals, demo_from_episode, main_contact_onset
 from policies.tasks.glue.fit import fit, fit_demo
 from policies.tasks.glue.policy import STAGES
 from policies.tasks.registry import experiments, get_policy
@@ -91,6 +92,76 @@ def test_a_contact_detected_at_the_start_of_the_recording_is_refused(demo):
     late = dataclasses.replace(early, contact_index=k - 40)  # a detection 80 ms early leaves a long approach
     late.in_contact[: k - 40] = False
     assert fit_demo(late).control_hz == fit_demo(demo).control_hz
+
+
+def _synthetic_log(noise: float, seed: int = 0) -> tuple[np.ndarray, np.ndarray, float, int, int]:
+    """A 10 s log at 500 Hz: descent at 1 cm/s in free air, a touch at 2.0 s building up to 5 N over 0.2 s while
+    the tool presses on for 0.1 s and stops, a glide at 2 cm/s along x, the push let go over 0.1 s at 7.5 s, then a
+    lift; force noise ``noise`` N per axis. Returns velocity, force, dt and the touch and release samples."""
+    dt, n = 0.002, 5000
+    t = np.arange(n) * dt
+    v = np.zeros((n, 3))
+    v[t < 2.1, 2] = -0.01
+    v[(t >= 2.2) & (t < 7.5), 0] = 0.02
+    v[t >= 7.6, 2] = 0.02
+    press = np.clip((t - 2.0) / 0.2, 0.0, 1.0) * np.clip((7.6 - t) / 0.1, 0.0, 1.0) * 5.0
+    f = np.zeros((n, 3))
+    f[:, 2] = press
+    f[:, 0] = -0.1 * press * (v[:, 0] > 0)  # friction against the glide
+    f += np.random.default_rng(seed).normal(0.0, noise, (n, 3))
+    return v, f, dt, int(2.0 / dt), int(7.6 / dt)
+
+
+def test_a_noisy_log_is_segmented_at_the_touch_and_the_release_with_inward_normals():
+    """Through 1 N of noise the replayed detector designed for it detects late and releases late; the fit moves the
+    contact to where the force arrived and left and starts the normal from the pressed force (it pointed out of
+    the surface, initialised from a non-approach velocity, on UR10e recordings)."""
+    v, f, dt, touch, release = _synthetic_log(1.0)
+    flags, normals = contact_and_normals(v, f, dt, np.ones(3))
+    k = main_contact_onset(flags)
+    stop = k + int(np.argmin(np.r_[flags[k:], False]))
+    assert abs(k - touch) * dt < 0.15 and abs(stop - release) * dt < 0.15, (k * dt, stop * dt)
+    inward = np.degrees(np.arccos(np.clip(-normals[k:stop, 2], -1.0, 1.0)))
+    assert np.median(inward) < 10.0, np.median(inward)
+    quiet_flags, _ = contact_and_normals(*_synthetic_log(0.0)[:3])  # the ideal log: the teacher's own detector
+    assert quiet_flags[touch + 25 : release - 25].all() and not quiet_flags[: touch - 5].any()
+
+
+def test_a_demonstration_recorded_through_the_papers_sensor_teaches_a_policy_that_glues_through_it(tmp_path):
+    """Seed 002's UR10e (``ft_noise="paper"``) on the recording and on the run: one demonstration the teacher got
+    right (env seed 1; the teacher's own success through this sensor is ~85 %) is segmented at its push and encoded
+    with inward normals, and its policy glues the PCB through the same sensor."""
+    paper = {"ft_noise": "paper"}
+    data = cached_dataset(tmp_path, "glue", ROBOT, 1, 1, env_kwargs=paper, quiet=True)
+    policy = fit({"glue": data})
+    spec = get_policy("glue", "lfd")
+    env = gym.make(spec.task_env_id, **spec.gym_kwargs(ROBOT, paper))
+    try:
+        episode = policies.rollout(env, policy, seed=10000)
+    finally:
+        env.close()
+    info = episode.info
+    assert info["is_success"], {k: info[k] for k in ("force_rmse", "impact_force", "glue_coverage", "retracted")}
+
+
+def test_the_teacher_repeats_a_failed_demonstration_and_the_fit_takes_the_good_one(tmp_path):
+    """Through the UR10e the teacher's first attempt at env seed 0 fails (on the floating tool); the person teaches
+    again (:func:`demos.glue_teacher.record`), every attempt is in the dataset, and the fit skips the failed one by
+    the recorded verdict."""
+    data = cached_dataset(tmp_path, "glue", ROBOT, 1, 0, env_kwargs={"ft_noise": "paper"}, quiet=True)
+    verdicts = [bool(np.asarray(ep.infos["is_success"]).reshape(-1)[-1]) for ep in data.iterate_episodes()]
+    assert verdicts[0] is False and verdicts[-1] is True and 2 <= len(verdicts) <= glue_teacher.ATTEMPTS
+    good = next(ep for ep, ok in zip(data.iterate_episodes(), verdicts, strict=True) if ok)
+    expected = fit_demo(demo_from_episode(good.observations))
+    np.testing.assert_array_equal(fit({"glue": data}).approach.weights, expected.approach.weights)
+
+    class NoneGood:
+        @staticmethod
+        def iterate_episodes():
+            return (ep for ep, ok in zip(data.iterate_episodes(), verdicts, strict=True) if not ok)
+
+    with pytest.raises(ValueError, match="no successful demonstration"):
+        fit({"glue": NoneGood()})
 
 
 def test_policy_glues_the_pcb_from_one_demo(episode):

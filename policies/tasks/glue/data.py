@@ -16,6 +16,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.signal import sosfiltfilt
 
 from force_envs.control.admittance import ContactDetector
 from force_envs.control.normal_estimator import SurfaceNormalEstimator
@@ -66,6 +67,12 @@ class GlueDemo:
         return normals[last]
 
 
+#: deg: a velocity at the contact detection farther than this from the pressed force is no approach velocity.
+APPROACH_CONE_DEG = 45.0
+#: s after the detection whose mean force gives the pressed direction (0.1 s: 1 N of noise averages to ~0.1 N).
+PRESS_WINDOW = 0.1
+
+
 def contact_and_normals(
     velocity: np.ndarray, force: np.ndarray, dt: float, force_std: np.ndarray | None = None
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -78,22 +85,71 @@ def contact_and_normals(
 
     Returns:
         (in_contact (T,) bool, normals (T, 3) inward unit normals, NaN out of contact).
+
+    Where the detector had to be designed for the noise, its contact runs are first moved onto the pushes they
+    belong to (:func:`pushes`); the estimator then runs over the runs. It starts each contact from the velocity at
+    the detection (seed 002: the approach velocity, which
+    points into the surface). A detector designed for a noisy sensor detects later, once the tool has stopped on
+    the surface or begun to glide, when that velocity is no approach: there (the velocity more than
+    :data:`APPROACH_CONE_DEG` off the pressed force, the mean of the next :data:`PRESS_WINDOW` s of ``-force``) the
+    replay starts the estimate from the pressed force instead, as the estimator itself does when the tool has
+    stopped (:mod:`force_envs.control.normal_estimator`, "Sign"). On an ideal sensor every detection comes during
+    the descent and the replay is the teacher's estimator, sample for sample.
     """
     detector = ContactDetector() if force_std is None else ContactDetector.for_noise(force_std)
+    flags = np.array([detector.step(v, f, dt) for v, f in zip(velocity, force, strict=True)], dtype=bool)
+    if detector.release_alpha < 1.0:
+        flags = pushes(flags, force, detector)
     estimator = SurfaceNormalEstimator(gamma=ESTIMATOR_GAMMA, beta=ESTIMATOR_BETA)
-    flags = np.zeros(len(velocity), dtype=bool)
     normals = np.full((len(velocity), 3), np.nan)
+    window = max(1, int(round(PRESS_WINDOW / dt)))
+    cone = np.cos(np.radians(APPROACH_CONE_DEG))
     was = False
-    for k, (v, f) in enumerate(zip(velocity, force, strict=True)):
-        now = detector.step(v, f, dt)
+    for k, (v, f, now) in enumerate(zip(velocity, force, flags, strict=True)):
         if now and not was:
             estimator.reset()
+            pressed = -np.mean(force[k : k + window], axis=0)
+            speed, press = float(np.linalg.norm(v)), float(np.linalg.norm(pressed))
+            if press > 0.0 and speed > 0.0 and float(v @ pressed) < cone * speed * press:
+                normals[k] = estimator.step(np.zeros(3), -pressed, dt)  # starts from the pressed force
+                was = True
+                continue
         if now:
             normals[k] = estimator.step(v, f, dt)
         elif was:
             estimator.reset()
-        flags[k], was = now, now
+        was = bool(now)
     return flags, normals
+
+
+def pushes(flags: np.ndarray, force: np.ndarray, detector: ContactDetector) -> np.ndarray:
+    """The contact flags (T,) bool moved onto the pushes they belong to. A detector designed for a noisy sensor
+    detects late (its threshold sits above the noise), releases late (its release filter's ~0.5 s time constant:
+    1.5 s from a 5 N push) and may raise a false alarm in free air that runs on into the push: replayed as is, the
+    approach would end with the tool already pressed into the surface (its DMP dips into the board and the raised
+    goal then lifts the tool off) and the retraction would be encoded as contact (the policy's force control
+    pressing on when it should lift). Offline the force can be read both ways: through the detector's release
+    low-pass run forward and backward (zero phase, so a step is smeared symmetrically about where it happened),
+    each run's push is the stretch around its peak where the smoothed force norm (``force`` (T, 3) N, tared) stays
+    at or above half the peak (and ``release_force``), reaching no further back than the previous push's end: the
+    half-height points of a symmetrically smeared step are where the step was."""
+    a = detector.release_alpha
+    smooth = sosfiltfilt(np.array([[a, 0.0, 0.0, 1.0, a - 1.0, 0.0]]), force, axis=0)  # the force, then its norm,
+    norm = np.linalg.norm(smooth, axis=1)  # as the online release test reads it (noise has no zero-mean norm)
+    out = np.zeros_like(flags, dtype=bool)
+    edges = np.diff(np.r_[0, np.asarray(flags, dtype=np.int8), 0])
+    floor = 0
+    for start, stop in zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1), strict=True):
+        peak = start + int(np.argmax(norm[start:stop]))
+        level = max(detector.release_force, 0.5 * float(norm[peak]))
+        begin, end = peak, peak + 1
+        while begin > floor and norm[begin - 1] >= level:
+            begin -= 1
+        while end < stop and norm[end] >= level:
+            end += 1
+        out[begin:end] = True
+        floor = end
+    return out
 
 
 def demo_from_episode(observations: dict[str, np.ndarray]) -> GlueDemo:

@@ -47,9 +47,17 @@ def fit_demo(demo: GlueDemo, params: GlueParams | None = None) -> GluePolicy:
 
 def fit(datasets: Mapping[str, Any], seed: int = 0, episode: int = 0, **params: Any) -> GluePolicy:
     """``PolicySpec.fit``: the policy of demonstration ``episode`` of the ``"glue"`` dataset (seed 002 teaches
-    from one); ``params`` are :class:`GlueParams` fields. ``seed`` is unused (the fit is deterministic)."""
+    from one), counting only the demonstrations the teacher got right: the dataset's recorded verdict
+    (``infos["is_success"]`` at the episode's end, the person's own judgement of the bead) skips the failed attempts
+    a teacher repeats (:func:`demos.glue_teacher.record`). ``params`` are :class:`GlueParams` fields. ``seed`` is
+    unused (the fit is deterministic).
+
+    Raises:
+        ValueError: when the dataset holds fewer than ``episode + 1`` successful demonstrations.
+    """
     dataset = datasets["glue"]
-    for i, ep in enumerate(dataset.iterate_episodes()):
+    good = (ep for ep in dataset.iterate_episodes() if bool(np.asarray(ep.infos["is_success"]).reshape(-1)[-1]))
+    for i, ep in enumerate(good):
         if i == episode:
             return fit_demo(demo_from_episode(ep.observations), GlueParams(**params))
-    raise ValueError(f"the glue dataset has no episode {episode}")
+    raise ValueError(f"the glue dataset has no successful demonstration {episode} (the teacher's verdicts)")
