@@ -88,9 +88,9 @@ def contact_and_normals(
 
     Where the detector had to be designed for the noise, its contact runs are first moved onto the pushes they
     belong to (:func:`pushes`); the estimator then runs over the runs. It starts each contact from the velocity at
-    the detection (seed 002: the approach velocity, which
-    points into the surface). A detector designed for a noisy sensor detects later, once the tool has stopped on
-    the surface or begun to glide, when that velocity is no approach: there (the velocity more than
+    the detection (seed 002: the approach velocity, which points into the surface). A detector designed for a noisy
+    sensor detects later, once the tool has stopped on the surface or begun to glide, when that velocity is no
+    approach: there (the velocity more than
     :data:`APPROACH_CONE_DEG` off the pressed force, the mean of the next :data:`PRESS_WINDOW` s of ``-force``) the
     replay starts the estimate from the pressed force instead, as the estimator itself does when the tool has
     stopped (:mod:`force_envs.control.normal_estimator`, "Sign"). On an ideal sensor every detection comes during
@@ -137,9 +137,8 @@ def pushes(flags: np.ndarray, force: np.ndarray, detector: ContactDetector) -> n
     smooth = sosfiltfilt(np.array([[a, 0.0, 0.0, 1.0, a - 1.0, 0.0]]), force, axis=0)  # the force, then its norm,
     norm = np.linalg.norm(smooth, axis=1)  # as the online release test reads it (noise has no zero-mean norm)
     out = np.zeros_like(flags, dtype=bool)
-    edges = np.diff(np.r_[0, np.asarray(flags, dtype=np.int8), 0])
     floor = 0
-    for start, stop in zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1), strict=True):
+    for start, stop in zip(*runs(flags), strict=True):
         peak = start + int(np.argmax(norm[start:stop]))
         level = max(detector.release_force, 0.5 * float(norm[peak]))
         begin, end = peak, peak + 1
@@ -188,7 +187,11 @@ def main_contact_onset(flags: np.ndarray) -> int:
     gluing contact. A detector designed for a noisy sensor may still raise a short false alarm in free air
     before it (its design allows one per :data:`force_envs.control.admittance.NOISE_DESIGN_ARL` samples and
     releases it within ~0.6 s); the process starts at the contact that lasts."""
-    f = np.asarray(flags, dtype=bool)
-    edges = np.diff(np.r_[0, f.astype(np.int8), 0])
-    starts, stops = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)
+    starts, stops = runs(flags)
     return int(starts[np.argmax(stops - starts)])
+
+
+def runs(flags: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The runs of True in ``flags`` (T,) bool: their first samples and one past their last, (R,) each."""
+    edges = np.diff(np.r_[0, np.asarray(flags, dtype=np.int8), 0])
+    return np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)
