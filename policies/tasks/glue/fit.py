@@ -38,8 +38,8 @@ def fit_demo(demo: GlueDemo, params: GlueParams | None = None) -> GluePolicy:
         if demo.dt > dmp.max_stable_dt:
             raise ValueError(
                 f"the demonstration's {name} segment lasts {dmp.tau * 1e3:.0f} ms: too short for its DMP at "
-                f"{demo.dt * 1e3:g} ms steps (needs >= {demo.dt / dmp.max_stable_dt * dmp.tau * 1e3:.0f} ms); "
-                f"(the contact detection fired at the recording's {where})"
+                f"{demo.dt * 1e3:g} ms steps (needs >= {demo.dt / dmp.max_stable_dt * dmp.tau * 1e3:.0f} ms): "
+                f"the contact detection fired at the recording's {where}"
             )
     rate = round(1.0 / demo.dt, 6)  # Hz; the logged times carry float rounding (0.0020000000000000018 s)
     return GluePolicy(approach, process, demo.path_start, rate, params)
