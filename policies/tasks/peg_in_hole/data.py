@@ -13,6 +13,12 @@ the collaborative insertion only (phase 3 of :mod:`demos.peg_teacher`, Fig. 13d)
 * ``omega``: the TCP angular velocity ``tcp_angvel`` (base frame) rotated into the tool frame, x and y.
 * ``push``: the axial force along the peg (N, positive pressing), whose mean is the execution's ``F_z^0``.
 
+The recorded ``wrench`` is tared first: its mean over the robot program's start-up tare (the peg held still in free
+space, :data:`demos.peg_teacher.TARE_TIME` after :data:`~demos.peg_teacher.TARE_SETTLE`;
+:func:`policies.models.tare.recording_offset`) is subtracted, as the teacher's program and the policy subtract
+theirs. A sensor's per-episode bias otherwise enters M as a different offset in every demonstration (an
+OptoForce's 2 N across the 0.11 m lever: ~0.25 N m, 2.5 times ``M0``) and the GMM learns it as structure.
+
 Which samples are the insertion: the robot logs when the demonstrator "pressed the button of the end-effector to
 enable a free-drive mode" (sec. 4.2.1); in our recordings the free-drive is the span whose commanded rotational
 stiffness (action entries 14:17) is below the robot program's (:class:`demos.peg_teacher.RobotProgram`, 60 N m/rad;
@@ -27,13 +33,14 @@ from typing import Any
 
 import numpy as np
 
-from demos.peg_teacher import RobotProgram
+from demos.peg_teacher import TARE_SETTLE, TARE_TIME, RobotProgram
 from force_envs.control.command import IMPEDANCE_LAYOUT
 from force_envs.tasks.peg_in_hole import MOUNT_OFFSET, PEG_LENGTH
 from policies.models import quaternion
+from policies.models.tare import recording_offset
 
 #: Observation keys the demonstrations are built from (never ``priv_*``).
-DEMO_KEYS = ("tcp_quat", "tcp_angvel", "wrench")
+DEMO_KEYS = ("time", "tcp_quat", "tcp_angvel", "wrench")
 #: Sensor-to-tip distance (m) along the tool z axis: the peg's mount offset plus its length (tool drawing).
 SENSOR_TO_TIP = MOUNT_OFFSET + PEG_LENGTH
 
@@ -89,8 +96,9 @@ def free_drive_mask(actions: np.ndarray, robot_stiffness_rot: float = RobotProgr
 
 def insertion_data(episodes: Iterable[Any], sensor_to_tip: float = SENSOR_TO_TIP) -> InsertionData:
     """:class:`InsertionData` from Minari ``EpisodeData`` (``.observations`` a dict of ``(T + 1, ...)`` arrays and
-    ``.actions`` ``(T, 24)`` impedance actions). The observation after each free-drive action is kept (the robot's
-    response to the person's command); episodes without a free-drive span are skipped."""
+    ``.actions`` ``(T, 24)`` impedance actions), the wrench tared by the start-up tare (module docstring). The
+    observation after each free-drive action is kept (the robot's response to the person's command); episodes
+    without a free-drive span are skipped."""
     Ms, omegas, pushes, index = [], [], [], []
     for i, ep in enumerate(episodes):
         obs = ep.observations
@@ -100,7 +108,8 @@ def insertion_data(episodes: Iterable[Any], sensor_to_tip: float = SENSOR_TO_TIP
         keep = np.flatnonzero(free_drive_mask(ep.actions)) + 1
         if len(keep) == 0:
             continue
-        wrench = np.asarray(obs["wrench"], dtype=float)[keep]
+        wrench = np.asarray(obs["wrench"], dtype=float)
+        wrench = (wrench - recording_offset(wrench, obs["time"], TARE_TIME - TARE_SETTLE, TARE_SETTLE))[keep]
         Ms.append(tip_torque(wrench, sensor_to_tip)[:, :2])
         omegas.append(tool_angvel(np.asarray(obs["tcp_angvel"])[keep], np.asarray(obs["tcp_quat"])[keep])[:, :2])
         pushes.append(-wrench[:, 2])
