@@ -120,3 +120,31 @@ def test_recording_noise_is_what_a_tare_over_the_same_window_measures():
     np.testing.assert_allclose(std, tare.std, rtol=1e-12)
     one_std, one = recording_noise(np.ones((10, 6)), t[:10], 0.0, settle=0.0)
     assert one == 1 and not one_std.any()  # one sample: no spread measured
+
+
+def test_drift_baseline_removes_a_random_walk_and_keeps_short_touches():
+    from policies.models.tare import drift_baseline
+
+    rng = np.random.default_rng(1)
+    t = np.arange(3000) * 0.008  # 24 s at 125 Hz
+    drift = np.cumsum(rng.normal(0.0, 0.04 * np.sqrt(0.008), (3000, 1)), axis=0)  # 0.04 N/sqrt(s)
+    touches = np.zeros((3000, 1))
+    for start in (500, 1400, 2300):  # 0.3 s touches of 1 N
+        touches[start : start + 38] = 1.0
+    payload = np.zeros((3000, 1))
+    payload[1800:2100] = 2.45  # a held box's weight, left out of the baseline
+    held = payload[:, 0] > 0
+    wrench = drift + touches + payload
+    retared = wrench - drift_baseline(wrench, t, 3.0, where=~held)
+    free = ~held & (touches[:, 0] == 0)
+    assert np.abs(drift[free]).max() > 0.15  # the drift alone would pass a 0.25 N contact test's margin
+    assert np.abs(retared[free]).max() < 0.1
+    for start in (500, 1400, 2300):
+        assert retared[start + 20, 0] == pytest.approx(1.0, abs=0.1)
+    np.testing.assert_array_equal(retared[held], wrench[held])  # not the tool's reading: left as it is
+    with pytest.raises(ValueError, match="as many times"):
+        drift_baseline(wrench, t[:10], 3.0)
+    with pytest.raises(ValueError, match="> 0 s"):
+        drift_baseline(wrench, t, 0.0)
+    with pytest.raises(ValueError, match="one flag per sample"):
+        drift_baseline(wrench, t, 3.0, where=held[:10])

@@ -16,11 +16,13 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+from scipy.ndimage import median_filter
 
 from force_envs.control.noise_floor import lowpass_alpha, lowpass_noise_gain, noise_threshold, norm_std, smoothing_for
 
 __all__ = [
     "Tare",
+    "drift_baseline",
     "lowpass_alpha",
     "lowpass_noise_gain",
     "noise_threshold",
@@ -110,3 +112,31 @@ def recording_noise(wrench: np.ndarray, time: np.ndarray, window: float, settle:
     samples = _tare_window(wrench, time, window, settle)
     std = samples.std(axis=0, ddof=1) if len(samples) > 1 else np.zeros(samples.shape[1])
     return std, len(samples)
+
+
+def drift_baseline(
+    wrench: np.ndarray, time: np.ndarray, window: float, where: np.ndarray | None = None
+) -> np.ndarray:
+    """The slow offset a recording's sensor drifted by: per channel the running median of ``wrench`` (N, C) over
+    ``window`` s (``time`` (N,) s; ``scipy.ndimage.median_filter``, edges held), taken over the samples ``where``
+    (N,) is True only (default all) and zero elsewhere. Subtracted, it re-tares the recording continuously.
+
+    What it is for: a tare at the start removes the bias, not the drift after it (a random walk: 0.04 N/sqrt(s) is
+    0.2 N after 25 s, as large as a 1 Hz filtered touch). Contacts shorter than half the window (touches of
+    0.3 s against a 3 s window) leave the median alone, so they stand out of the re-tared reading as they did
+    out of an ideal sensor's. ``where`` leaves out samples that are not the tool's own reading (a held payload's
+    weight), so they do not shift the baseline around them; the samples it keeps are filtered as one sequence.
+    """
+    w, t = np.asarray(wrench, dtype=float), np.asarray(time, dtype=float).reshape(-1)
+    if w.ndim != 2 or len(w) != len(t) or len(t) < 2:
+        raise ValueError(f"a recording needs as many times as wrench samples (>= 2), got {len(t)} and {w.shape}")
+    if not (np.isfinite(window) and window > 0.0):
+        raise ValueError(f"the drift window must be > 0 s, got {window!r}")
+    keep = np.ones(len(t), dtype=bool) if where is None else np.asarray(where, dtype=bool).reshape(-1)
+    if len(keep) != len(t):
+        raise ValueError(f"where must have one flag per sample ({len(t)}), got {len(keep)}")
+    out = np.zeros_like(w)
+    if keep.any():
+        size = max(1, int(round(window / float(np.median(np.diff(t))))))
+        out[keep] = median_filter(w[keep], size=(size, 1), mode="nearest")
+    return out

@@ -21,6 +21,13 @@ Choices where seed 004 does not transfer as printed:
   moves: a demonstration recorded with a biased sensor would otherwise read its bias as a contact from the first
   sample on, and Alg. 1 would find no free motion before the first touch. (A start-window mean over a moving arm
   takes in its inertial force: without the hold it cost 0.3-3 extra touches per arrangement on the ideal sensor.)
+* Drift: the tared wrench is re-tared continuously, by its running median over :data:`DRIFT_WINDOW` with the pedal
+  open (:func:`policies.models.tare.drift_baseline`; the carry's payload left out), as the policy re-tares before
+  each exploration path. A tare removes the bias, not the drift after it: at twice the JR3's drift (0.04 N/sqrt(s)
+  along z) the 1 Hz filtered free motion wandered 0.1-0.25 N over a demonstration, as high as Alg. 1's 0.25 N,
+  and the segmentation found a third HE skill (the policy then failed every episode); the teacher's person feels
+  a touch against the force at the start of each motion, never against the start-up tare. A touch (~0.3 s) is
+  far shorter than half the window and keeps its peak.
 * Decimation: the teacher records at 125 Hz; demos are decimated by ``decimate`` (block means for the wrench, the
   block's first sample for pose and pedal) to the policy's rate, which keeps DTW's O(N^2) memory small and lets
   each skill's DMP be stepped at the rate it was fitted at.
@@ -33,18 +40,21 @@ from collections.abc import Iterable
 import numpy as np
 
 from policies.models.segmentation import GRIPPER_CLOSED, Demo
-from policies.models.tare import recording_noise, recording_offset
+from policies.models.tare import drift_baseline, recording_noise, recording_offset
 
 #: s of still free space (after the reset's 0.1 s settling, within the teacher's start hold) whose mean wrench is
 #: the recording's sensor offset (module docstring, "Tare").
 TARE_TIME = 0.2
+#: s of the running median that re-tares the recording against the sensor's drift (module docstring, "Drift").
+DRIFT_WINDOW = 3.0
 
 
 def episode_arrays(episode) -> dict[str, np.ndarray]:
     """One Minari ``EpisodeData`` as aligned arrays of its N observations (the reset one included): ``position``
-    (N, 3) m, ``orientation`` (N, 4) w-first, ``wrench`` (N, 6) N and N m (base axes, tared: module docstring),
-    ``gripper`` (N,) +1/-1, ``time`` (N,) s; and the sensor's noise over the tare window, ``wrench_noise`` (6,) the
-    per-channel std (N, N m) and ``tare_count`` its samples (:func:`policies.models.tare.recording_noise`)."""
+    (N, 3) m, ``orientation`` (N, 4) w-first, ``wrench`` (N, 6) N and N m (base axes; tared, and re-tared against
+    drift: module docstring), ``gripper`` (N,) +1/-1, ``time`` (N,) s; and the sensor's noise over the tare window,
+    ``wrench_noise`` (6,) the per-channel std (N, N m) and ``tare_count`` its samples
+    (:func:`policies.models.tare.recording_noise`)."""
     obs = episode.observations
     n = len(obs["tcp_pos"])
     pedal = np.asarray(episode.infos["pedal"], dtype=float).reshape(-1)
@@ -54,10 +64,12 @@ def episode_arrays(episode) -> dict[str, np.ndarray]:
     time = np.asarray(obs["time"], dtype=float).reshape(-1)
     wrench = np.asarray(obs["wrench_world"], dtype=float)
     noise, count = recording_noise(wrench, time, TARE_TIME)
+    wrench = wrench - recording_offset(wrench, time, TARE_TIME)
+    wrench = wrench - drift_baseline(wrench, time, DRIFT_WINDOW, where=gripper != GRIPPER_CLOSED)
     return {
         "position": np.asarray(obs["tcp_pos"], dtype=float),
         "orientation": np.asarray(obs["tcp_quat"], dtype=float),
-        "wrench": wrench - recording_offset(wrench, time, TARE_TIME),
+        "wrench": wrench,
         "gripper": gripper,
         "time": time,
         "wrench_noise": noise,
