@@ -206,7 +206,7 @@ def test_force_target_ramps_from_zero_after_contact(episode, policy):
 def test_policy_reads_no_privileged_key(episode):
     _, _, seen = episode
     assert seen and not any(k.startswith("priv_") for k in seen)
-    assert seen <= {"tcp_pos", "tcp_quat", "tcp_linvel", "wrench_world", "path_points"}
+    assert seen <= {"tcp_pos", "tcp_quat", "wrench_world", "path_points"}
 
 
 def test_save_load_gives_identical_actions(episode, policy, tmp_path):

@@ -43,16 +43,23 @@ so the position loop acts on all axes (stiff across the normal, soft along it) a
 prevails at steady state, along the normal only. ``f`` is the tared compensated wrench (``wrench_world``), low-pass
 filtered for the force loop; the CUSUM sees the unfiltered tared force (eq. 8 assumes independent samples).
 
-CUSUM design (the recipe of :mod:`force_envs.control.cusum`): during the modulation the tip moves at ``v_m``
-(:attr:`GlueParams.modulation_speed`) into the surface, so a contact of :attr:`GlueParams.detect_force` drops
-``phi`` by ``shift = v_m F_detect``: drift ``shift / 2``, standard deviation ``v_m sigma_f`` (``sigma_f`` the
+CUSUM design (the recipe of :mod:`force_envs.control.cusum`): during the modulation the goal moves at ``v_m``
+(:attr:`GlueParams.modulation_speed`) into the surface, and eq. 8's ``p_dot_tip`` is read as that commanded
+velocity, ``v_m n``: ``phi = v_m n . f``. A contact of :attr:`GlueParams.detect_force` drops ``phi`` by ``shift =
+v_m F_detect``: drift ``shift / 2``, standard deviation ``v_m sigma_f`` (``sigma_f`` the
 force noise measured during the tare, at least :data:`FORCE_NOISE_FLOOR`), threshold for a mean run length of
 :attr:`GlueParams.false_alarm_samples` samples between false alarms (0 where the noise is so far below the drift that
-even a zero threshold has that run length). The detector is armed in the ``modulate``
-stage only (the raised goal keeps the approach DMP off the surface; at its speed the sensor noise would swamp
+even a zero threshold has that run length). Why the commanded velocity and not the measured one (ours, not the
+paper's; seed 002 does not say which): the design needs ``phi``'s noise to be ``v_m sigma_f``, and only the
+commanded velocity keeps it there. The measured tip moves faster than ``v_m`` while it catches up with the goal at
+the modulation's start (its ``phi`` noise then exceeds the design and, at twice the UR10e's noise, the chart
+false-alarmed 27 steps in, 8 mm above the board: 0/20 episodes), and it stops on the board, where the measured
+power returns to ~0 while the force builds: a chart designed for a noisy sensor then never fires. The commanded
+power keeps falling with the force, so the alarm comes at the designed delay. The detector is armed in the
+``modulate`` stage only (the raised goal keeps the approach DMP off the surface; at its speed the sensor noise would swamp
 ``phi``).
 
-Reads only ``tcp_pos``, ``tcp_quat``, ``tcp_linvel``, ``wrench_world`` and ``path_points`` (public). The CAD path
+Reads only ``tcp_pos``, ``tcp_quat``, ``wrench_world`` and ``path_points`` (public). The CAD path
 (``path_points``, the task's public input) registers the demonstration to the workpiece: both DMPs are translated
 by the shift of its first waypoint from the demonstration's (zero when the workpiece has not moved).
 
@@ -242,7 +249,6 @@ class GluePolicy:
             self._begin(observation)
         p, dt = self.params, self.dt
         force = self._sense(observation)
-        velocity = np.asarray(observation["tcp_linvel"], dtype=float)
         if self.stage == "approach":
             pose = self.approach.step(dt)
             reached = self.t >= self.approach.tau and np.linalg.norm(pose.p - self.goal) < p.reach_tolerance
@@ -252,7 +258,7 @@ class GluePolicy:
             self.goal = self.goal + p.modulation_speed * dt * self.normal
             self.approach.set_goal(self.goal)
             pose = self.approach.step(dt)
-            if self._cusum.step(velocity, force):
+            if self._cusum.step(p.modulation_speed * self.normal, force):  # eq. 8 at the commanded velocity
                 self.stage, self.t_contact = "ramp", self.t
                 pose = self.process.reset(
                     np.asarray(observation["tcp_pos"], float), np.asarray(observation["tcp_quat"], float)
