@@ -3,9 +3,7 @@
 One ``control="impedance"`` episode per demonstration at 125 Hz (seed 000 records M and omega at 125 Hz), in the
 paper's three phases (Fig. 13b-d):
 
-1. Approach (robot program): the robot holds the peg still in free space for 0.3 s while the sensor is tared
-   (:data:`TARE_TIME`; a UR program's ``zero_ftsensor``, seed 000 prints no tare but eq. 8 presumes a zeroed
-   sensor), then moves it down at 20 mm/s over the nominal hole position (the public
+1. Approach (robot program): the peg moves down at 20 mm/s over the nominal hole position (the public
    ``hole_nominal_pos``) on a stiff servo until the sensed force passes 1.5 N, then presses with a constant 8 N
    along base z (zero z stiffness, feed-forward force) for 0.3 s.
 2. Spiral search (robot program): an Archimedean spiral r = b theta (3 mm pitch, 10 mm/s along the path, restarting
@@ -40,10 +38,7 @@ paper's three phases (Fig. 13b-d):
    pushed on past the block (2 of 50 demonstrations).
 
    The teacher reads the hole axis and whether the tip is in the hole mouth (privileged, as a person sees the
-   block) and feels force only through the sensor: ``obs["wrench_world"]`` less the start-up tare's offset
-   (:func:`tared_world`). Untared, an OptoForce's 2 N bias (``ft_noise="paper"``) read as a touch before the peg
-   left its start (the program then pressed in the air) and as ~0.25 N m about the tip, a torque the person turned
-   the peg by; a recording with that in it taught GMR (controller D) a drift that left 17 of 20 insertions stuck.
+   block) and feels force only through ``obs["wrench_world"]``.
 
 ``record(robot, episodes, seed)`` runs episode ``i`` on env seed ``seed + i``; the person's variability is drawn
 from the same seed, so a recording repeats bit for bit.
@@ -79,11 +74,6 @@ TEACHERS = (
 #: The person sees the peg leave the hole (tip this far above the mouth or outside it, m): the search starts over
 #: from this far above.
 RETRY_HEIGHT, RETRY_LATERAL, RETRY_LIFT = 0.002, 0.001, 0.010
-#: The robot program's start-up tare (s): the peg held still in free space for TARE_TIME, the mean sensor-frame
-#: ``wrench`` after the first TARE_SETTLE (the reset's transient) its offset. The policy tares the same way before
-#: each search (:class:`policies.tasks.peg_in_hole.policy.InsertionParams`) and the fit tares the recording over
-#: the same samples (:mod:`policies.tasks.peg_in_hole.data`).
-TARE_TIME, TARE_SETTLE = 0.3, 0.1
 
 
 @dataclass(frozen=True)
@@ -145,13 +135,6 @@ def command_action(
     )
 
 
-def tared_world(obs: dict[str, np.ndarray], offset: np.ndarray) -> np.ndarray:
-    """The base-frame wrench (6,; N, N m) with the sensor-frame ``offset`` (6,) of the tare removed: the offset
-    turns with the tool, whose axes the sensor shares (``wrench_world`` is ``wrench`` rotated by ``tcp_quat``)."""
-    R = quat_to_mat(obs["tcp_quat"])
-    return np.asarray(obs["wrench_world"], dtype=float) - np.r_[R @ offset[:3], R @ offset[3:]]
-
-
 def spiral_point(center: np.ndarray, s: float, pitch: float) -> tuple[np.ndarray, float]:
     """Point (2,) near arc length ``s`` (m; s ~ b theta^2 / 2) on the spiral r = b theta, b = pitch / 2 pi; r (m)."""
     b = pitch / (2 * np.pi)
@@ -178,12 +161,11 @@ class _Person:
         """Take over the free-drive where the robot is."""
         self.target_pos, self.target_quat = tcp_pos.copy(), tcp_quat.copy()
 
-    def act(self, k: int, obs: dict[str, np.ndarray], wrench: np.ndarray, tcp_offset: float) -> np.ndarray:
-        """The impedance action realising the person's intent at step ``k`` (free-drive as an admittance), who feels
-        ``wrench`` (6,), the tared base-frame reading (:func:`tared_world`)."""
+    def act(self, k: int, obs: dict[str, np.ndarray], tcp_offset: float) -> np.ndarray:
+        """The impedance action realising the person's intent at step ``k`` (free-drive as an admittance)."""
         p = self.p
         tool_z = quat_to_mat(obs["tcp_quat"])[:, 2]
-        force, torque = wrench[:3], wrench[3:]
+        force, torque = obs["wrench_world"][:3], obs["wrench_world"][3:]
         # Seed 000 eq. 8: the torque about the peg tip (TCP) from the wrench about the sensor, tcp_offset above it.
         tip_torque = torque + np.cross(-tcp_offset * tool_z, force)
         self.torque += min(1.0, self.dt / p.perception_time) * (tip_torque - self.torque)
@@ -219,20 +201,12 @@ def demonstrate(env: gym.Env, seed: int, program: RobotProgram, person: Insertio
     k_stiff = np.full(3, program.stiffness_pos)
     k_force = np.array([program.stiffness_pos, program.stiffness_pos, 0.0])
     press = np.array([0.0, 0.0, -program.contact_force, 0.0, 0.0, 0.0])
-    phase, t_press, s, lateral0 = "tare", 0.0, 0.0, 0.0
-    tare, offset = [], np.zeros(6)
+    phase, t_press, s, lateral0 = "approach", 0.0, 0.0, 0.0
     for k in range(n):
         t = k * dt
-        if phase == "tare" and t >= TARE_TIME - 1e-9:
-            phase, offset = "approach", np.mean(tare, axis=0)
-        wrench = tared_world(obs, offset)
-        f = wrench[:3]
+        f = obs["wrench_world"]
         lateral = float(np.hypot(f[0], f[1]))
-        if phase == "tare":
-            if t >= TARE_SETTLE - 1e-9:
-                tare.append(np.asarray(obs["wrench"], dtype=float))
-            action = command_action(pos, quat, k_stiff, program.stiffness_rot)
-        elif phase == "approach":
+        if phase == "approach":
             pos = pos + np.array([0.0, 0.0, -program.approach_speed * dt])
             action = command_action(pos, quat, k_stiff, program.stiffness_rot)
             if f[2] > program.touch_threshold:
@@ -260,7 +234,7 @@ def demonstrate(env: gym.Env, seed: int, program: RobotProgram, person: Insertio
                 phase, s, pos = "approach", 0.0, obs["tcp_pos"] + np.array([0.0, 0.0, RETRY_LIFT])
                 action = command_action(pos, quat, k_stiff, program.stiffness_rot)
             else:
-                action = human.act(k, obs, wrench, tcp_offset)
+                action = human.act(k, obs, tcp_offset)
         obs, _, terminated, truncated, info = env.step(action)
         if terminated or truncated:
             break

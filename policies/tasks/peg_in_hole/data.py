@@ -13,11 +13,15 @@ the collaborative insertion only (phase 3 of :mod:`demos.peg_teacher`, Fig. 13d)
 * ``omega``: the TCP angular velocity ``tcp_angvel`` (base frame) rotated into the tool frame, x and y.
 * ``push``: the axial force along the peg (N, positive pressing), whose mean is the execution's ``F_z^0``.
 
-The recorded ``wrench`` is tared first: its mean over the robot program's start-up tare (the peg held still in free
-space, :data:`demos.peg_teacher.TARE_TIME` after :data:`~demos.peg_teacher.TARE_SETTLE`;
-:func:`policies.models.tare.recording_offset`) is subtracted, as the teacher's program and the policy subtract
-theirs. A sensor's per-episode bias otherwise enters M as a different offset in every demonstration (an
-OptoForce's 2 N across the 0.11 m lever: ~0.25 N m, 2.5 times ``M0``) and the GMM learns it as structure.
+The recorded ``wrench`` is tared first: its mean over :data:`TARE_TIME` after the first :data:`TARE_SETTLE` of the
+recording is subtracted (:func:`policies.models.tare.recording_offset`), as the policy tares its sensor before it
+searches. The teacher's robot program starts the approach at once, from high above the block (the first touch
+came 1.4-1.6 s in on the recordings checked), so the window is free space with the peg moving down at a constant 20 mm/s: an ideal
+sensor reads 0.005 N there. The datasets hold the raw readings (the teacher itself feels a zeroed sensor,
+:class:`demos.teaching.FeltWrench`); untared, a sensor's per-episode bias enters M as a different offset in every
+demonstration (an OptoForce's 2 N across the 0.11 m lever: ~0.25 N m, 2.5 times ``M0``) and the GMM learns it as
+structure: GMR (controller D) fitted on such recordings inserted 3 of 20 pegs at ``ft_noise="paper"`` (0.95 on
+the ideal sensor), 18 of 20 fitted on the tared ones.
 
 Which samples are the insertion: the robot logs when the demonstrator "pressed the button of the end-effector to
 enable a free-drive mode" (sec. 4.2.1); in our recordings the free-drive is the span whose commanded rotational
@@ -33,7 +37,7 @@ from typing import Any
 
 import numpy as np
 
-from demos.peg_teacher import TARE_SETTLE, TARE_TIME, RobotProgram
+from demos.peg_teacher import RobotProgram
 from force_envs.control.command import IMPEDANCE_LAYOUT
 from force_envs.tasks.peg_in_hole import MOUNT_OFFSET, PEG_LENGTH
 from policies.models import quaternion
@@ -41,6 +45,8 @@ from policies.models.tare import recording_offset
 
 #: Observation keys the demonstrations are built from (never ``priv_*``).
 DEMO_KEYS = ("time", "tcp_quat", "tcp_angvel", "wrench")
+#: The recording's tare window (s): TARE_TIME after the first TARE_SETTLE (the reset's transient; module docstring).
+TARE_TIME, TARE_SETTLE = 0.2, 0.1
 #: Sensor-to-tip distance (m) along the tool z axis: the peg's mount offset plus its length (tool drawing).
 SENSOR_TO_TIP = MOUNT_OFFSET + PEG_LENGTH
 
@@ -109,7 +115,7 @@ def insertion_data(episodes: Iterable[Any], sensor_to_tip: float = SENSOR_TO_TIP
         if len(keep) == 0:
             continue
         wrench = np.asarray(obs["wrench"], dtype=float)
-        wrench = (wrench - recording_offset(wrench, obs["time"], TARE_TIME - TARE_SETTLE, TARE_SETTLE))[keep]
+        wrench = (wrench - recording_offset(wrench, obs["time"], TARE_TIME, TARE_SETTLE))[keep]
         Ms.append(tip_torque(wrench, sensor_to_tip)[:, :2])
         omegas.append(tool_angvel(np.asarray(obs["tcp_angvel"])[keep], np.asarray(obs["tcp_quat"])[keep])[:, :2])
         pushes.append(-wrench[:, 2])

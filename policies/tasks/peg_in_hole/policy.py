@@ -91,7 +91,7 @@ from typing import Any
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from demos.peg_teacher import TARE_SETTLE, TARE_TIME, RobotProgram, command_action, spiral_point
+from demos.peg_teacher import RobotProgram, command_action, spiral_point
 from policies.models import quaternion
 from policies.models.gmr import GaussianMixtureModel, gmr_from_weights
 from policies.models.serialization import nest, register, unnest
@@ -166,8 +166,8 @@ class InsertionParams:
     retry_lift: float = 0.010  # m above the nominal mouth, where the search starts again
     retreat_speed: float = 0.02  # m/s, of the retreat's target
     search_filter_time: float = 0.025  # s, first-order low-pass of the force the spiral's stop test reads
-    tare_time: float = TARE_TIME  # s held still in free space while the sensor is tared, before each search
-    tare_settle: float = TARE_SETTLE  # s at the start of the tare left out of it (the reset's or the retreat's transient)
+    tare_time: float = 0.3  # s held still in free space while the sensor is tared, before each search
+    tare_settle: float = 0.1  # s at the start of the tare left out of it (the reset's or the retreat's transient)
     noise_factor: float = 4.0  # standard deviations of the tared noise each contact threshold keeps above it
 
 
