@@ -21,7 +21,7 @@ sensor reads 0.005 N there. The datasets hold the raw readings (the teacher itse
 :class:`demos.teaching.FeltWrench`); untared, a sensor's per-episode bias enters M as a different offset in every
 demonstration (an OptoForce's 2 N across the 0.11 m lever: ~0.25 N m, 2.5 times ``M0``) and the GMM learns it as
 structure: GMR (controller D) fitted on such recordings inserted 3 of 20 pegs at ``ft_noise="paper"`` (0.95 on
-the ideal sensor), 18 of 20 fitted on the tared ones.
+the ideal sensor), 17 of 20 fitted on the tared ones.
 
 Which samples are the insertion: the robot logs when the demonstrator "pressed the button of the end-effector to
 enable a free-drive mode" (sec. 4.2.1); in our recordings the free-drive is the span whose commanded rotational
