@@ -71,6 +71,19 @@ def test_converges_to_goal_moved_online():
     assert np.linalg.norm(traj.v[-1]) < 1e-3
 
 
+def test_without_forcing_the_dmp_is_its_spring_damper():
+    p, q, _ = _demo()
+    arrays = CartesianDMP.fit(p, q, DT).to_arrays()
+    forced, unforced = CartesianDMP.from_arrays(arrays), CartesianDMP.from_arrays(arrays)
+    spring = CartesianDMP.from_arrays({**arrays, "weights": np.zeros_like(arrays["weights"])})
+    for dmp in (forced, unforced, spring):  # mid-motion, where the forcing term is large: the same state in all
+        dmp.x, dmp.p, dmp.z, dmp.q, dmp.eta = 0.5, p[T // 2].copy(), np.full(3, 0.1), q[T // 2].copy(), np.zeros(3)
+    a, b, c = unforced.step(DT, forcing=False), spring.step(DT), forced.step(DT)
+    for name in ("p", "v", "q", "omega"):
+        np.testing.assert_array_equal(getattr(a, name), getattr(b, name))
+    assert np.linalg.norm(c.v - a.v) > 1e-4  # the forcing term does act here
+
+
 def test_new_start_pose_still_reaches_goal():
     p, q, _ = _demo()
     dmp = CartesianDMP.fit(p, q, DT)

@@ -235,10 +235,11 @@ class CartesianDMP:
         """The current state ``(p, v, q, omega)``, copies."""
         return CartesianState(self.p.copy(), self.z / self.tau, self.q.copy(), self.eta / self.tau)
 
-    def step(self, dt: float) -> CartesianState:
-        """Advance by ``dt`` seconds (eqs. 20-22) and return the new state ``(p, v, q, omega)``."""
+    def step(self, dt: float, forcing: bool = True) -> CartesianState:
+        """Advance by ``dt`` seconds (eqs. 20-22) and return the new state ``(p, v, q, omega)``; ``forcing=False``
+        steps the transformation system alone (``f = 0``: a spring-damper toward the goal)."""
         x, tau = self.x, self.tau
-        f = (self._basis(x) @ self.weights) * x
+        f = (self._basis(x) @ self.weights) * x if forcing else np.zeros(6)
         rot_err = 2.0 * quat_log(quat_mul(self.goal_q, quat_conj(self.q)))
         self.z = self.z + dt / tau * (self.alpha_y * (self.beta_y * (self.goal_p - self.p) - self.z) + f[:3])
         self.eta = self.eta + dt / tau * (self.alpha_o * (self.beta_o * rot_err - self.eta) + f[3:])

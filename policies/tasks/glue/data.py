@@ -69,6 +69,8 @@ class GlueDemo:
 
 #: deg: a velocity at the contact detection farther than this from the pressed force is no approach velocity.
 APPROACH_CONE_DEG = 45.0
+#: s: the slowest low-pass :func:`pushes` reads a push's edges through (the person's last 5 mm at 1 cm/s).
+EDGE_TIME = 0.5
 #: s after the detection whose mean force gives the pressed direction (0.1 s: 1 N of noise averages to ~0.1 N).
 PRESS_WINDOW = 0.1
 
@@ -88,18 +90,22 @@ def contact_and_normals(
 
     Where the detector had to be designed for the noise, its contact runs are first moved onto the pushes they
     belong to (:func:`pushes`); the estimator then runs over the runs. It starts each contact from the velocity at
-    the detection (seed 002: the approach velocity, which points into the surface). A detector designed for a noisy
-    sensor detects later, once the tool has stopped on the surface or begun to glide, when that velocity is no
-    approach: there (the velocity more than
-    :data:`APPROACH_CONE_DEG` off the pressed force, the mean of the next :data:`PRESS_WINDOW` s of ``-force``) the
-    replay starts the estimate from the pressed force instead, as the estimator itself does when the tool has
-    stopped (:mod:`force_envs.control.normal_estimator`, "Sign"). On an ideal sensor every detection comes during
-    the descent and the replay is the teacher's estimator, sample for sample.
+    the detection (seed 002: the approach velocity, which points into the surface) where the detection is the
+    teacher's own: on an ideal sensor every detection comes during the descent and the replay is the teacher's
+    estimator, sample for sample. Elsewhere it starts from the pressed force (the mean of the next
+    :data:`PRESS_WINDOW` s of ``-force``), as the estimator itself does when the tool has stopped
+    (:mod:`force_envs.control.normal_estimator`, "Sign"): where the velocity is no approach (more than
+    :data:`APPROACH_CONE_DEG` off the pressed force; a detector designed for a noisy sensor detects later, once the
+    tool has stopped on the surface or begun to glide), and at every push :func:`pushes` found, whose start is
+    where the force arrived, not where a detector fired: the velocity there is whatever the tool did at that sample
+    (on a UR10e recording, pushes found one sample apart and started from the velocity gave normals that left the
+    true force 0.16 and 0.76 N above the 5 N the policy sensed; started from the pressed force, 0.17 N).
     """
     detector = ContactDetector() if force_std is None else ContactDetector.for_noise(force_std)
     flags = np.array([detector.step(v, f, dt) for v, f in zip(velocity, force, strict=True)], dtype=bool)
-    if detector.release_alpha < 1.0:
-        flags = pushes(flags, force, detector)
+    moved = detector.release_alpha < 1.0
+    if moved:
+        flags = pushes(flags, force, detector, dt)
     estimator = SurfaceNormalEstimator(gamma=ESTIMATOR_GAMMA, beta=ESTIMATOR_BETA)
     normals = np.full((len(velocity), 3), np.nan)
     window = max(1, int(round(PRESS_WINDOW / dt)))
@@ -110,7 +116,7 @@ def contact_and_normals(
             estimator.reset()
             pressed = -np.mean(force[k : k + window], axis=0)
             speed, press = float(np.linalg.norm(v)), float(np.linalg.norm(pressed))
-            if press > 0.0 and speed > 0.0 and float(v @ pressed) < cone * speed * press:
+            if press > 0.0 and (moved or (speed > 0.0 and float(v @ pressed) < cone * speed * press)):
                 normals[k] = estimator.step(np.zeros(3), -pressed, dt)  # starts from the pressed force
                 was = True
                 continue
@@ -122,18 +128,25 @@ def contact_and_normals(
     return flags, normals
 
 
-def pushes(flags: np.ndarray, force: np.ndarray, detector: ContactDetector) -> np.ndarray:
+def pushes(flags: np.ndarray, force: np.ndarray, detector: ContactDetector, dt: float) -> np.ndarray:
     """The contact flags (T,) bool moved onto the pushes they belong to. A detector designed for a noisy sensor
     detects late (its threshold sits above the noise), releases late (its release filter's ~0.5 s time constant:
     1.5 s from a 5 N push) and may raise a false alarm in free air that runs on into the push: replayed as is, the
     approach would end with the tool already pressed into the surface (its DMP dips into the board and the raised
     goal then lifts the tool off) and the retraction would be encoded as contact (the policy's force control
-    pressing on when it should lift). Offline the force can be read both ways: through the detector's release
-    low-pass run forward and backward (zero phase, so a step is smeared symmetrically about where it happened),
-    each run's push is the stretch around its peak where the smoothed force norm (``force`` (T, 3) N, tared) stays
-    at or above half the peak (and ``release_force``), reaching no further back than the previous push's end: the
-    half-height points of a symmetrically smeared step are where the step was."""
-    a = detector.release_alpha
+    pressing on when it should lift). Offline the force can be read both ways: through a first-order low-pass run
+    forward and backward (zero phase, so a step is smeared symmetrically about where it happened), each run's push
+    is the stretch around its peak where the smoothed force norm (``force`` (T, 3) N, tared; samples ``dt`` s
+    apart) stays at or above half the peak (and ``release_force``), reaching no further back than the previous
+    push's end: the half-height points of a symmetrically smeared step are where the step was.
+
+    The low-pass is the detector's release filter, designed to bring the noise under its 0.3 N release, but never
+    one slower than :data:`EDGE_TIME`: the smear has to stay shorter than the free air before a touch. At twice the
+    UR10e's noise (2 N an axis) the release filter's 2.2 s time constant smeared a 5 N push over the 2.4 s of
+    descent before it, the half height fell 7 mm above the board, and the normal estimate started there pointed
+    sideways (0/20 episodes); through the 0.5 s filter the push is found where the tool met the board, and the
+    noise it lets through (4 sigma of the norm ~0.6 N there) stays far under the half height."""
+    a = max(detector.release_alpha, 1.0 - float(np.exp(-dt / EDGE_TIME)))
     smooth = sosfiltfilt(np.array([[a, 0.0, 0.0, 1.0, a - 1.0, 0.0]]), force, axis=0)  # the force, then its norm,
     norm = np.linalg.norm(smooth, axis=1)  # as the online release test reads it (noise has no zero-mean norm)
     out = np.zeros_like(flags, dtype=bool)

@@ -14,7 +14,11 @@ Stages of one episode (:attr:`GluePolicy.stage`; seed 002 Fig. 4's flow, with th
     :attr:`GlueParams.reach_tolerance` of the goal) the goal moves into the surface along the normal at
     :attr:`GlueParams.modulation_speed` ("slowly moved down along the direction of the surface normal into the
     surface"), until the CUSUM of seed 002 eq. 8 (:class:`force_envs.control.cusum.Cusum` on ``phi = v . f``)
-    alarms.
+    alarms. The approach DMP then runs without its forcing term (eq. 20 with ``f = 0``: a spring-damper after the
+    moving goal; ours, the paper does not say): the demonstration's phase is over, and past it the normalised basis
+    holds the last weight instead of decaying (eq. 23 decays only with ``x``). Learned from a demonstration taught
+    at twice the UR10e's noise, whose approach ends pressed on the board, that weight drove the tool 6.5 mm along
+    the path within 0.6 s of the modulation's start (14 mm/s sideways).
 ``ramp``
     at the contact the process DMP is restarted at the robot's pose ("the starting point of the process DMP will be
     modulated to coincide with the robot position at contact"), the gains switch to the contact values (force
@@ -257,7 +261,7 @@ class GluePolicy:
         elif self.stage == "modulate":
             self.goal = self.goal + p.modulation_speed * dt * self.normal
             self.approach.set_goal(self.goal)
-            pose = self.approach.step(dt)
+            pose = self.approach.step(dt, forcing=False)  # the demonstration's phase is over: a moving attractor
             if self._cusum.step(p.modulation_speed * self.normal, force):  # eq. 8 at the commanded velocity
                 self.stage, self.t_contact = "ramp", self.t
                 pose = self.process.reset(
