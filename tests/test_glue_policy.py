@@ -112,12 +112,15 @@ def _synthetic_log(noise: float, seed: int = 0) -> tuple[np.ndarray, np.ndarray,
     return v, f, dt, int(2.0 / dt), int(7.6 / dt)
 
 
-def test_a_noisy_log_is_segmented_at_the_touch_and_the_release_with_inward_normals():
-    """Through 1 N of noise the replayed detector designed for it detects late and releases late; the fit moves the
-    contact to where the force arrived and left and starts the normal from the pressed force (it pointed out of
-    the surface, initialised from a non-approach velocity, on UR10e recordings)."""
-    v, f, dt, touch, release = _synthetic_log(1.0)
-    flags, normals = contact_and_normals(v, f, dt, np.ones(3))
+@pytest.mark.parametrize("noise", [1.0, 2.0])
+def test_a_noisy_log_is_segmented_at_the_touch_and_the_release_with_inward_normals(noise):
+    """Through 1 N of noise (the UR10e) or 2 N (twice it) the replayed detector designed for it detects late and
+    releases late; the fit moves the contact to where the force arrived and left and starts the normal from the
+    pressed force (it pointed out of the surface, initialised from a non-approach velocity, on UR10e recordings). At
+    2 N the detector's own release filter (~2 s) would smear the push over the descent before it: the edges are read
+    through one no slower than ``EDGE_TIME``."""
+    v, f, dt, touch, release = _synthetic_log(noise)
+    flags, normals = contact_and_normals(v, f, dt, np.full(3, noise))
     k = main_contact_onset(flags)
     stop = k + int(np.argmin(np.r_[flags[k:], False]))
     assert abs(k - touch) * dt < 0.15 and abs(stop - release) * dt < 0.15, (k * dt, stop * dt)
