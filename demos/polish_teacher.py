@@ -47,7 +47,9 @@ RATE_HZ = 125.0
 #: 0.47 N harder with rms 0.79 N (measured on the Jaco, path 10 deg, seed 6), so the stiffer servo is not better.
 REPLAY_STIFFNESS = 50000.0
 REPLAY_ROT_STIFFNESS = 60.0
-CONTACT_THRESHOLD = 0.5  # N, what the person feels as "touching"
+#: N: the sensed normal force the person feels as "touching", and the standard deviations of the sensor's force
+#: noise it keeps above (below that they cannot tell a touch from what they feel in the air; Glue's person alike).
+CONTACT_THRESHOLD, TOUCH_NOISE_FACTOR = 0.5, 4.0
 _Z = np.array([0.0, 0.0, 1.0])
 
 
@@ -92,6 +94,10 @@ def teach(
     push_noise = smooth_noise(rng, max_steps, dt, var.force_noise, 0.3)
     direction = pts[-1] - pts[0]
 
+    # The teaching set-up is designed for its sensor (its data sheet's noise: privileged, as a teacher may read): the
+    # person's touch threshold. The ideal sensor keeps the default, bit for bit.
+    noise = np.asarray(env.unwrapped.sensor.noise.noise_std, dtype=float)[:3]
+    contact_threshold = max(CONTACT_THRESHOLD, TOUCH_NOISE_FACTOR * float(noise.max()))
     # The pad is a sphere: to touch the surface at p the TCP (the sphere's lowest point) sits at p + r (n - z).
     radius = task.pad_radius
     s, integral, touching, t_touch = 0.0, 0.0, False, 0.0
@@ -102,7 +108,7 @@ def teach(
         normal = normals[i]
         lateral = np.cross(normal, direction / np.linalg.norm(direction))
         f_n = sensed_normal_force(obs["wrench_world"], normal)
-        if not touching and f_n > CONTACT_THRESHOLD:
+        if not touching and f_n > contact_threshold:
             touching, t_touch = True, k * dt
         if touching:
             since = k * dt - t_touch
