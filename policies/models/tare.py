@@ -114,9 +114,7 @@ def recording_noise(wrench: np.ndarray, time: np.ndarray, window: float, settle:
     return std, len(samples)
 
 
-def drift_baseline(
-    wrench: np.ndarray, time: np.ndarray, window: float, where: np.ndarray | None = None
-) -> np.ndarray:
+def drift_baseline(wrench: np.ndarray, time: np.ndarray, window: float, where: np.ndarray | None = None) -> np.ndarray:
     """The slow offset a recording's sensor drifted by: per channel the running median of ``wrench`` (N, C) over
     ``window`` s (``time`` (N,) s; ``scipy.ndimage.median_filter``, edges held), taken over the samples ``where``
     (N,) is True only (default all) and zero elsewhere. Subtracted, it re-tares the recording continuously.

@@ -60,8 +60,8 @@ the modulation's start (its ``phi`` noise then exceeds the design and, at twice 
 false-alarmed 27 steps in, 8 mm above the board: 0/20 episodes), and it stops on the board, where the measured
 power returns to ~0 while the force builds: a chart designed for a noisy sensor then never fires. The commanded
 power keeps falling with the force, so the alarm comes at the designed delay. The detector is armed in the
-``modulate`` stage only (the raised goal keeps the approach DMP off the surface; at its speed the sensor noise would swamp
-``phi``).
+``modulate`` stage only (the raised goal keeps the approach DMP off the surface; at its speed the sensor noise would
+swamp ``phi``).
 
 Reads only ``tcp_pos``, ``tcp_quat``, ``wrench_world`` and ``path_points`` (public). The CAD path
 (``path_points``, the task's public input) registers the demonstration to the workpiece: both DMPs are translated

@@ -15,13 +15,13 @@ the collaborative insertion only (phase 3 of :mod:`demos.peg_teacher`, Fig. 13d)
 
 The recorded ``wrench`` is tared first: its mean over :data:`TARE_TIME` after the first :data:`TARE_SETTLE` of the
 recording is subtracted (:func:`policies.models.tare.recording_offset`), as the policy tares its sensor before it
-searches. The teacher's robot program starts the approach at once, from high above the block (the first touch
-came 1.4-1.6 s in on the recordings checked), so the window is free space with the peg moving down at a constant 20 mm/s: an ideal
-sensor reads 0.005 N there. The datasets hold the raw readings (the teacher itself feels a zeroed sensor,
+searches. The teacher's robot program starts the approach at once, from high above the block (the first touch came
+1.4-1.6 s in on the recordings checked), so the window is free space with the peg moving down at a constant 20 mm/s:
+an ideal sensor reads 0.005 N there. The datasets hold the raw readings (the teacher itself feels a zeroed sensor,
 :class:`demos.teaching.FeltWrench`); untared, a sensor's per-episode bias enters M as a different offset in every
 demonstration (an OptoForce's 2 N across the 0.11 m lever: ~0.25 N m, 2.5 times ``M0``) and the GMM learns it as
-structure: GMR (controller D) fitted on such recordings inserted 3 of 20 pegs at ``ft_noise="paper"`` (0.95 on
-the ideal sensor), 17 of 20 fitted on the tared ones.
+structure: GMR (controller D) fitted on such recordings inserted 3 of 20 pegs at ``ft_noise="paper"`` (0.95 on the
+ideal sensor), 17 of 20 fitted on the tared ones.
 
 Which samples are the insertion: the robot logs when the demonstrator "pressed the button of the end-effector to
 enable a free-drive mode" (sec. 4.2.1); in our recordings the free-drive is the span whose commanded rotational
