@@ -22,7 +22,7 @@ import gymnasium as gym
 import numpy as np
 
 from demos.person import HandParams, Variability, hand_wrench, smooth_noise, speed_profile
-from demos.teaching import Recording, TeacherInfo, at_least, recording, succeeded, teacher_env
+from demos.teaching import Recording, TeacherInfo, at_least, recording, succeeded, teacher_env, touch_threshold
 from force_envs.control.command import ImpedanceCommand, impedance_action
 from force_envs.sim.rotations import quat_to_mat
 from force_envs.stepping import step_until_done
@@ -94,10 +94,7 @@ def teach(
     push_noise = smooth_noise(rng, max_steps, dt, var.force_noise, 0.3)
     direction = pts[-1] - pts[0]
 
-    # The teaching set-up is designed for its sensor (its data sheet's noise: privileged, as a teacher may read): the
-    # person's touch threshold. The ideal sensor keeps the default, bit for bit.
-    noise = np.asarray(env.unwrapped.sensor.noise.noise_std, dtype=float)[:3]
-    contact_threshold = max(CONTACT_THRESHOLD, TOUCH_NOISE_FACTOR * float(noise.max()))
+    contact_threshold = touch_threshold(env, CONTACT_THRESHOLD, TOUCH_NOISE_FACTOR)  # above the sensor's noise
     # The pad is a sphere: to touch the surface at p the TCP (the sphere's lowest point) sits at p + r (n - z).
     radius = task.pad_radius
     s, integral, touching, t_touch = 0.0, 0.0, False, 0.0

@@ -111,6 +111,15 @@ class FeltWrench(gym.Wrapper):
         return {**obs, "wrench": obs["wrench"] + self._bias, "wrench_world": obs["wrench_world"] + world}
 
 
+def touch_threshold(env: gym.Env, floor: float, factor: float = 4.0) -> float:
+    """The sensed force (N) at which a teaching person notices a touch: ``floor``, or ``factor`` standard deviations
+    of ``env``'s sensor's largest force-axis noise where that is higher (below it they cannot tell a touch from what
+    they feel in the air). The teaching set-up is designed for its sensor: the noise is the data sheet's (the
+    profile's, privileged, as a teacher may read); the ideal sensor keeps ``floor``."""
+    noise = np.asarray(env.unwrapped.sensor.noise.noise_std, dtype=float)[:3]
+    return max(floor, factor * float(noise.max()))
+
+
 def teacher_env(env_id: str, env_kwargs: Mapping[str, Any] | None, **keywords: Any) -> gym.Env:
     """``gym.make(env_id)`` with the teacher's ``keywords`` (in their order; ``control``, ``robot``, ``control_hz``
     and the defaults of its variant keywords), then ``env_kwargs``, which override those defaults but may not set
