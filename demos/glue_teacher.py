@@ -37,7 +37,16 @@ import gymnasium as gym
 import numpy as np
 
 from demos.person import HandParams, Variability, hand_wrench, smooth_noise, speed_profile
-from demos.teaching import Recording, TeacherInfo, at_least, recording, succeeded, teacher_env, touch_threshold
+from demos.teaching import (
+    Recording,
+    TeacherInfo,
+    at_least,
+    force_noise,
+    recording,
+    succeeded,
+    teacher_env,
+    touch_threshold,
+)
 from force_envs.control.admittance import AdmittanceParams, ContactDetector, TeachingController
 from force_envs.control.command import ImpedanceCommand, impedance_action
 from force_envs.sim.rotations import quat_to_mat
@@ -142,8 +151,8 @@ def teach(
     # The teaching set-up is designed for its sensor (its data sheet's noise: privileged, as a teacher may read):
     # the controller's CUSUM and release (ContactDetector.for_noise), the person's touch threshold. The ideal
     # sensor keeps both defaults, bit for bit.
-    noise = np.asarray(base.sensor.noise.noise_std, dtype=float)[:3]
-    contact_feel = touch_threshold(base, params.contact_feel, params.touch_noise_factor)
+    noise = force_noise(base)
+    contact_feel = touch_threshold(noise, params.contact_feel, params.touch_noise_factor)
     controller = TeachingController(dt, params.admittance, detector=ContactDetector.for_noise(noise))
     controller.reset(obs["tcp_pos"], obs["tcp_quat"])
     goal_quat = tool_quat()

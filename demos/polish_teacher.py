@@ -22,7 +22,16 @@ import gymnasium as gym
 import numpy as np
 
 from demos.person import HandParams, Variability, hand_wrench, smooth_noise, speed_profile
-from demos.teaching import Recording, TeacherInfo, at_least, recording, succeeded, teacher_env, touch_threshold
+from demos.teaching import (
+    Recording,
+    TeacherInfo,
+    at_least,
+    force_noise,
+    recording,
+    succeeded,
+    teacher_env,
+    touch_threshold,
+)
 from force_envs.control.command import ImpedanceCommand, impedance_action
 from force_envs.sim.rotations import quat_to_mat
 from force_envs.stepping import step_until_done
@@ -94,7 +103,7 @@ def teach(
     push_noise = smooth_noise(rng, max_steps, dt, var.force_noise, 0.3)
     direction = pts[-1] - pts[0]
 
-    contact_threshold = touch_threshold(env, CONTACT_THRESHOLD, TOUCH_NOISE_FACTOR)  # above the sensor's noise
+    contact_threshold = touch_threshold(force_noise(env), CONTACT_THRESHOLD, TOUCH_NOISE_FACTOR)  # above its noise
     # The pad is a sphere: to touch the surface at p the TCP (the sphere's lowest point) sits at p + r (n - z).
     radius = task.pad_radius
     s, integral, touching, t_touch = 0.0, 0.0, False, 0.0
