@@ -36,17 +36,8 @@ from dataclasses import dataclass, field
 import gymnasium as gym
 import numpy as np
 
-from demos.person import HandParams, Variability, hand_wrench, smooth_noise, speed_profile
-from demos.teaching import (
-    Recording,
-    TeacherInfo,
-    at_least,
-    force_noise,
-    recording,
-    succeeded,
-    teacher_env,
-    touch_threshold,
-)
+from demos.person import HandParams, Variability, force_noise, hand_wrench, smooth_noise, speed_profile, touch_threshold
+from demos.teaching import Recording, TeacherInfo, at_least, recording, succeeded, teacher_env
 from force_envs.control.admittance import AdmittanceParams, ContactDetector, TeachingController
 from force_envs.control.command import ImpedanceCommand, impedance_action
 from force_envs.sim.rotations import quat_to_mat

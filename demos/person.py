@@ -7,6 +7,7 @@ Shared by every teacher. Units: N, N m, m, s; world axes.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -77,3 +78,16 @@ def hand_wrench(
     force = hand.stiffness * (goal_pos - pos) + hand.damping * (goal_vel - vel) + push
     torque = hand.rot_stiffness * rot_err - hand.rot_damping * angvel
     return np.concatenate([force, torque])
+
+
+def force_noise(env: Any) -> np.ndarray:
+    """(3,) N: the per-axis force noise std of ``env``'s F/T sensor, the data sheet's (its profile's, privileged, as
+    a teacher designing its set-up may read); zeros for the ideal sensor."""
+    return np.asarray(env.unwrapped.sensor.noise.noise_std, dtype=float)[:3]
+
+
+def touch_threshold(noise: np.ndarray, floor: float, factor: float = 4.0) -> float:
+    """The sensed force (N) at which a teaching person notices a touch: ``floor``, or ``factor`` standard deviations
+    of the largest axis of the sensor's force noise ``noise`` (3,) N (:func:`force_noise`) where that is higher
+    (below it they cannot tell a touch from what they feel in the air); the ideal sensor keeps ``floor``."""
+    return max(floor, factor * float(np.max(noise)))

@@ -111,19 +111,6 @@ class FeltWrench(gym.Wrapper):
         return {**obs, "wrench": obs["wrench"] + self._bias, "wrench_world": obs["wrench_world"] + world}
 
 
-def force_noise(env: gym.Env) -> np.ndarray:
-    """(3,) N: the per-axis force noise std of ``env``'s F/T sensor, the data sheet's (its profile's, privileged, as
-    a teacher designing its set-up may read); zeros for the ideal sensor."""
-    return np.asarray(env.unwrapped.sensor.noise.noise_std, dtype=float)[:3]
-
-
-def touch_threshold(noise: np.ndarray, floor: float, factor: float = 4.0) -> float:
-    """The sensed force (N) at which a teaching person notices a touch: ``floor``, or ``factor`` standard deviations
-    of the largest axis of the sensor's force noise ``noise`` (3,) N (:func:`force_noise`) where that is higher
-    (below it they cannot tell a touch from what they feel in the air); the ideal sensor keeps ``floor``."""
-    return max(floor, factor * float(np.max(noise)))
-
-
 def teacher_env(env_id: str, env_kwargs: Mapping[str, Any] | None, **keywords: Any) -> gym.Env:
     """``gym.make(env_id)`` with the teacher's ``keywords`` (in their order; ``control``, ``robot``, ``control_hz``
     and the defaults of its variant keywords), then ``env_kwargs``, which override those defaults but may not set
